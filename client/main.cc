@@ -1,0 +1,13 @@
+// mocast: the command-line tool. See `mocast --help`.
+#include "CLI/CLI.hpp"
+#include "client/commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "mocast: motion-capture streaming, compression and quality tools.\n"
+      "Run `mocast COMMAND --help` for the options of a command."};
+  app.require_subcommand(1);
+  mocast::client::AddInfoCommand(app);
+  CLI11_PARSE(app, argc, argv);
+  return mocast::client::CommandResult();
+}

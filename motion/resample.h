@@ -1,0 +1,20 @@
+// Resampling of a clip to another frame rate by linear interpolation in time.
+// Rotation channels interpolate along the wrapped (shortest) difference, so an
+// angle crossing +-180 does not sweep the long way round.
+#ifndef MOCAST_MOTION_RESAMPLE_H_
+#define MOCAST_MOTION_RESAMPLE_H_
+
+#include "absl/status/statusor.h"
+#include "motion/clip.h"
+
+namespace mocast::motion {
+
+// Output frame k is at time k / rate_hz, for every k with that time within
+// the input's span [0, (N-1) / input rate]. InvalidArgument for a rate that
+// is not positive or an empty clip. Downsampling does not low-pass filter
+// first: human motion has little content above 8 Hz (seed, 5.2.4).
+absl::StatusOr<Clip> Resample(const Clip& clip, double rate_hz);
+
+}  // namespace mocast::motion
+
+#endif  // MOCAST_MOTION_RESAMPLE_H_

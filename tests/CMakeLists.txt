@@ -1,0 +1,31 @@
+include(GoogleTest)
+
+# Test data: the bundled clips in tests/data, and the development set in
+# ../shared/data/bvh when it exists (tests that sweep it skip otherwise).
+set(MOCAST_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+get_filename_component(MOCAST_DEV_BVH_DIR
+  ${MOCAST_SOURCE_ROOT}/../shared/data/bvh ABSOLUTE)
+
+# One test executable per library folder: tests/<library>/*_test.cc.
+function(mocast_test_suite name)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cc)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${name}_test ${sources})
+  target_link_libraries(${name}_test PRIVATE ${ARGN} GTest::gmock GTest::gtest_main)
+  target_include_directories(${name}_test PRIVATE ${MOCAST_SOURCE_ROOT})
+  target_compile_definitions(${name}_test PRIVATE
+    MOCAST_TEST_DATA_DIR="${MOCAST_TEST_DATA_DIR}"
+    MOCAST_DEV_BVH_DIR="${MOCAST_DEV_BVH_DIR}"
+    MOCAST_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60)
+endfunction()
+
+mocast_test_suite(motion mocast_motion)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/metrics)
+  mocast_test_suite(metrics mocast_metrics)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/client)
+  mocast_test_suite(client mocast_client)
+endif()
