@@ -1,0 +1,6 @@
+add_library(mocast_bench_util mocast_codec_runner.cc)
+target_include_directories(mocast_bench_util PUBLIC ${MOCAST_SOURCE_ROOT})
+target_link_libraries(mocast_bench_util PUBLIC mocast_codec mocast_metrics)
+
+add_executable(codec_probe codec_probe.cc)
+target_link_libraries(codec_probe PRIVATE mocast_bench_util)

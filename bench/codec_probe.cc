@@ -1,0 +1,47 @@
+// codec_probe: one clip, one mode, a few targets: rate, PSNR, VPSNR. A quick
+// tool for tuning; bench/codec_rd is the benchmark.
+//   codec_probe CLIP.bvh MODE [--resample HZ] TARGET...
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "bench/mocast_codec_runner.h"
+#include "motion/bvh.h"
+#include "motion/resample.h"
+
+int main(int argc, char** argv) {
+  using namespace mocast;
+  if (argc < 4) {
+    std::fprintf(stderr,
+                 "usage: codec_probe CLIP MODE [--resample HZ] TARGET...\n");
+    return 2;
+  }
+  absl::StatusOr<motion::Clip> clip = motion::ReadBvhFile(argv[1]);
+  if (!clip.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(clip.status().message()).c_str());
+    return 1;
+  }
+  std::optional<codec::CodecMode> mode = codec::ParseCodecMode(argv[2]);
+  if (!mode) return 2;
+  int i = 3;
+  if (std::string(argv[i]) == "--resample") {
+    clip = motion::Resample(*clip, std::atof(argv[i + 1]));
+    i += 2;
+  }
+  for (; i < argc; ++i) {
+    codec::EncoderConfig config;
+    config.mode = *mode;
+    config.target_bps = std::atof(argv[i]);
+    absl::StatusOr<bench::CodecRun> run = bench::RunMocastCodec(*clip, config);
+    if (!run.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(run.status().message()).c_str());
+      return 1;
+    }
+    std::printf(
+        "target %8.0f  rate %9.1f  (after 1 s %9.1f)  psnr %6.2f  vpsnr %6.2f  "
+        "tvpsnr %6.2f %s\n",
+        config.target_bps, run->bps, run->bps_after_1s, run->psnr_db,
+        run->vpsnr_db, run->translation_vpsnr_db, run->rate_warning.c_str());
+  }
+  return 0;
+}

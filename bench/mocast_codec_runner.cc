@@ -1,0 +1,74 @@
+#include "bench/mocast_codec_runner.h"
+
+#include <cmath>
+#include <limits>
+
+#include "absl/strings/str_cat.h"
+#include "codec/byte_io.h"
+#include "codec/stream_decoder.h"
+#include "codec/stream_encoder.h"
+#include "metrics/clip_quality.h"
+#include "motion/status_macros.h"
+
+namespace mocast::bench {
+
+absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
+                                        const codec::EncoderConfig& config) {
+  ASSIGN_OR_RETURN(
+      std::unique_ptr<codec::StreamEncoder> encoder,
+      codec::StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config));
+  ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamDecoder> decoder,
+                   codec::StreamDecoder::Create(encoder->header()));
+  CodecRun run;
+  run.decoded.skeleton = clip.skeleton;
+  run.decoded.sample_rate_hz = clip.sample_rate_hz;
+  run.decoded.frames.setZero(clip.num_frames(), clip.num_channels());
+  const int64_t first_second = static_cast<int64_t>(clip.sample_rate_hz);
+  int64_t bytes_after_1s = 0;
+  std::vector<codec::EncodedPacket> packets;
+  motion::FrameMatrix decoded;
+  auto drain = [&]() -> absl::Status {
+    for (const codec::EncodedPacket& p : packets) {
+      run.bytes += static_cast<int64_t>(p.packet.bytes.size());
+      if (p.packet.first_frame >= first_second) {
+        bytes_after_1s += static_cast<int64_t>(p.packet.bytes.size());
+      }
+      RETURN_IF_ERROR(
+          decoder->Decode(codec::AsBytes(p.packet.bytes), &decoded));
+      if (decoded.rows() != p.reconstruction.rows() ||
+          (decoded.array() != p.reconstruction.array()).any()) {
+        return absl::InternalError(absl::StrCat(
+            "decoder output differs from the encoder's reconstruction at "
+            "frame ",
+            p.packet.first_frame));
+      }
+      run.decoded.frames.middleRows(p.packet.first_frame, decoded.rows()) =
+          decoded;
+    }
+    packets.clear();
+    return absl::OkStatus();
+  };
+  for (int f = 0; f < clip.num_frames(); ++f) {
+    RETURN_IF_ERROR(
+        encoder->Encode(absl::Span<const double>(clip.frames.row(f).data(),
+                                                 clip.num_channels()),
+                        &packets));
+    RETURN_IF_ERROR(drain());
+  }
+  encoder->Flush(&packets);
+  RETURN_IF_ERROR(drain());
+  run.bps = run.bytes * 8.0 / clip.duration_s();
+  const double rest_s =
+      (clip.num_frames() - first_second) / clip.sample_rate_hz;
+  run.bps_after_1s = rest_s > 0 ? bytes_after_1s * 8.0 / rest_s : run.bps;
+  run.rate_warning = encoder->rate_warning();
+  ASSIGN_OR_RETURN(metrics::ClipQuality quality,
+                   metrics::MeasureClipQuality(clip, run.decoded));
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  run.psnr_db = quality.stream.rotation.psnr_db.value_or(kInf);
+  run.vpsnr_db = quality.stream.rotation.vpsnr_db.value_or(kInf);
+  run.translation_vpsnr_db = quality.stream.translation.vpsnr_db.value_or(kInf);
+  return run;
+}
+
+}  // namespace mocast::bench

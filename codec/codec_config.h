@@ -1,0 +1,65 @@
+// Configuration of the motion codec: the coding mode, the rate target and
+// the groups to code. Plain values; see codec/FORMAT.md for what reaches the
+// bitstream.
+#ifndef MOCAST_CODEC_CODEC_CONFIG_H_
+#define MOCAST_CODEC_CODEC_CONFIG_H_
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "absl/strings/string_view.h"
+#include "motion/joint_group.h"
+
+namespace mocast::codec {
+
+// Values are part of the bitstream: never reuse one.
+enum class CodecMode : uint8_t {
+  // Predictive: the packet for frame n is emitted when frame n arrives.
+  kLowDelay = 0,
+  // Transform over a block of frames: one packet per block, one block delay.
+  kBlock = 1,
+  // float32 values back bit for bit; no rate target.
+  kLossless = 2,
+};
+
+absl::string_view CodecModeName(CodecMode mode);  // "low-delay", ...
+std::optional<CodecMode> ParseCodecMode(absl::string_view name);
+
+// Bit g set: JointGroup g (motion/joint_group.h) is present / wanted.
+using GroupMask = uint8_t;
+inline constexpr GroupMask kAllGroups = 0xFF;
+inline constexpr GroupMask GroupBit(motion::JointGroup g) {
+  return static_cast<GroupMask>(1u << static_cast<int>(g));
+}
+inline bool HasGroup(GroupMask mask, motion::JointGroup g) {
+  return (mask & GroupBit(g)) != 0;
+}
+// Parses "left_arm,right_hand" (or "all"); InvalidArgument-style message in
+// `error` and nullopt for an unknown name.
+std::optional<GroupMask> ParseGroupList(absl::string_view list,
+                                        std::string* error);
+
+struct EncoderConfig {
+  CodecMode mode = CodecMode::kLowDelay;
+  // Target for the whole stream in bit/s, allocated across the groups so as
+  // to maximise the stream VPSNR (one quantizer for all groups: the pooled
+  // measure sums absolute errors, so equal slopes are optimal).
+  double target_bps = 4000;
+  // Per-group targets in bit/s. If any is > 0 each group has its own rate
+  // controller and target_bps is ignored; a coded group whose target is 0
+  // then gets the coarsest quantizer.
+  std::array<double, motion::kNumJointGroups> group_target_bps{};
+  // Groups to code; the others are not in the stream.
+  GroupMask groups = kAllGroups;
+  // Seconds between intra frames (a decoder can start at any of them); at
+  // least one frame.
+  double intra_interval_s = 1.0;
+  // Block mode: block length in seconds (frames = max(4, floor(rate * s))).
+  double block_duration_s = 0.5;
+};
+
+}  // namespace mocast::codec
+
+#endif  // MOCAST_CODEC_CODEC_CONFIG_H_

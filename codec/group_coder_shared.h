@@ -1,0 +1,126 @@
+// What the group encoder and the group decoder share: quantizer steps,
+// the backward-adaptive predictor of the low-delay mode, the DST-I and the
+// coefficient weighting of the block mode, and the adaptive models of a
+// group. Both sides run exactly this code on exactly the same data
+// (reconstructions), so their states stay identical bit for bit.
+//
+// Nothing here is thread-safe; every object belongs to one coder.
+#ifndef MOCAST_CODEC_GROUP_CODER_SHARED_H_
+#define MOCAST_CODEC_GROUP_CODER_SHARED_H_
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "codec/adaptive_bit.h"
+#include "codec/integer_coder_shared.h"
+#include "codec/stream_header.h"
+#include "motion/joint_group.h"
+#include "motion/skeleton.h"
+
+namespace mocast::codec {
+
+// Quantizer step indices: step(i) = kFinestStep * 2^(i / 8) degrees, i in
+// [0, kMaxStepIndex]: 0.0005 to ~30 degrees.
+inline constexpr int kMaxStepIndex = 127;
+inline constexpr double kFinestStepDegrees = 0.0005;
+double StepForIndex(int index);
+
+// Skeleton units per degree used to scale the step of translation channels:
+// a root displacement of one step moves the figure as much as a one-step
+// rotation at the hip moves the foot (half the figure's extent, from the
+// rest pose, times pi/180). At least 1e-6.
+double TranslationUnitsPerDegree(const motion::Skeleton& skeleton);
+
+// Low-delay predictor: p = r1 + beta * (r1 - r2) with beta chosen per channel
+// among kBetas by the smallest decayed sum of past |errors| on the
+// reconstruction (so the decoder makes the same choice).
+inline constexpr std::array<double, 3> kBetas = {0.0, 0.5, 1.0};
+
+struct ChannelHistory {
+  double r1 = 0;   // last reconstruction (rotations wrapped to [-180, 180))
+  double r2 = 0;   // the one before
+  int frames = 0;  // reconstructions since the last intra frame, up to 2
+  std::array<double, kBetas.size()> cost{};
+  uint32_t last_magnitude = 0;  // |k| of the last coded residual
+
+  double Predict(bool rotation) const;
+  // Records a reconstruction and updates the predictor costs.
+  void Commit(double recon, bool rotation);
+  void Reset() { *this = ChannelHistory(); }
+};
+
+// Block mode: orthonormal DST-I of length m (self-inverse):
+// out[k] = sqrt(2 / (m + 1)) sum_n in[n] sin(pi (k + 1) (n + 1) / (m + 1)).
+// `basis` caches the m x m matrix (filled on first use for that m).
+void DstI(const double* in, double* out, int m, std::vector<double>* basis);
+
+// VMSE band weight (seed eq. 6-15: 0.25, 0.5, 1, 2.25 for 0-1, 1-3, 3-7,
+// 7+ Hz) of DST-I coefficient k of length m at `sample_rate_hz`: the
+// coefficient is a sinusoid of (k + 1) * fs / (2 (m + 1)) Hz.
+double CoefficientWeight(int k, int m, double sample_rate_hz);
+
+// Context (IntegerContext index) of block coefficient k.
+inline constexpr int kCoefficientContexts = 8;
+int CoefficientContext(int k);
+
+// The adaptive models of one group. Reset at every intra frame.
+struct GroupModels {
+  IntegerContext rotation;  // low-delay residuals / block coefficients
+  IntegerContext translation;
+  IntegerContext intra;       // intra values
+  IntegerContext step_delta;  // quantizer index changes
+  IntegerContext last;        // block: last significant coefficient + 1
+  IntegerContext key;         // block: keyframe residuals
+  std::array<IntegerContext, kCoefficientContexts> coefficients;
+  AdaptiveBit step_changed;
+
+  void Reset() { *this = GroupModels(); }
+};
+
+// Lossless mode: float32 values as order-preserving unsigned integers.
+uint32_t FloatToOrdered(float v);
+float OrderedToFloat(uint32_t o);
+
+}  // namespace mocast::codec
+
+namespace mocast::codec {
+
+// The channels of one group and how to quantize them.
+struct GroupLayout {
+  motion::JointGroup group = motion::JointGroup::kRootTorso;
+  std::vector<int> channels;    // frame indices, ascending
+  std::vector<bool> rotation;   // per channel of `channels`
+  double units_per_degree = 1;  // translation step scale
+
+  GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
+              double translation_units_per_degree);
+  int size() const { return static_cast<int>(channels.size()); }
+  // The step of channel i (index into `channels`) at step index `index`.
+  double Step(int i, int index) const {
+    return rotation[i] ? StepForIndex(index)
+                       : StepForIndex(index) * units_per_degree;
+  }
+};
+
+// Block mode: the step of keyframe residuals and of DST coefficient k
+// relative to the channel step.
+inline constexpr double kKeyStepScale = 2.0;
+inline double CoefficientStepScale(int k, int m, double sample_rate_hz) {
+  return 1.0 / CoefficientWeight(k, m, sample_rate_hz);
+}
+
+// Block mode: rebuilds one channel of a block from the decoded anchor A (at
+// block position -1 for an inter block, 0 for an intra block), key K (at the
+// last position) and the dequantized interior DST coefficients (m of them;
+// missing ones zero). Writes frames 0..frames-1 of the block into
+// out[0], out[stride], ... Rotations are wrapped to [-180, 180).
+void ReconstructBlockChannel(double anchor, double key, bool intra, int frames,
+                             const double* coefficients, int m, bool rotation,
+                             std::vector<double>* basis,
+                             std::vector<double>* scratch, double* out,
+                             int stride);
+
+}  // namespace mocast::codec
+
+#endif  // MOCAST_CODEC_GROUP_CODER_SHARED_H_

@@ -1,0 +1,252 @@
+#include "codec/group_decoder.h"
+
+#include "absl/strings/str_cat.h"
+#include "codec/integer_decoder.h"
+#include "codec/range_decoder.h"
+#include "motion/angle.h"
+
+namespace mocast::codec {
+
+namespace {
+
+int Selector(uint32_t previous_same_channel, uint32_t previous_channel) {
+  return std::min(kIntegerSelectors - 1,
+                  std::max(IntegerMagnitudeBucket(previous_same_channel),
+                           IntegerMagnitudeBucket(previous_channel)));
+}
+
+absl::Status DecodeStep(RangeDecoder& dec, GroupModels& models, bool intra,
+                        int* coded_step) {
+  if (intra) {
+    *coded_step = static_cast<int>(dec.DecodeBypass(7));
+  } else if (dec.DecodeBit(models.step_changed)) {
+    const int64_t step =
+        int64_t{*coded_step} + DecodeInteger(dec, models.step_delta, 0);
+    if (step < 0 || step > kMaxStepIndex) {
+      return absl::DataLossError(
+          absl::StrCat("quantizer index ", step, " out of range"));
+    }
+    *coded_step = static_cast<int>(step);
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Finish(const RangeDecoder& dec, motion::JointGroup group) {
+  if (dec.ok()) return absl::OkStatus();
+  return absl::DataLossError(absl::StrCat(
+      "group ", motion::JointGroupName(group), ": ", dec.status().message()));
+}
+
+// A level that no encoder would write for a step (its reconstruction would
+// not be finite or would be absurdly large).
+bool Absurd(int32_t level, double step) {
+  return std::abs(static_cast<double>(level) * step) > 1e12;
+}
+
+}  // namespace
+
+GroupDecoder::GroupDecoder(const StreamHeader& header, motion::JointGroup group)
+    : layout_(header.skeleton, group,
+              TranslationUnitsPerDegree(header.skeleton)),
+      sample_rate_hz_(header.sample_rate_hz),
+      mode_(header.mode),
+      history_(layout_.size()),
+      lossless_prev_(layout_.size(), FloatToOrdered(0.0f)),
+      levels_(layout_.size(), 0) {}
+
+absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
+                                       bool intra, double* recon) {
+  if (layout_.size() == 0) return absl::OkStatus();
+  if (!intra && !synchronized_) {
+    return absl::FailedPreconditionError(
+        "an inter frame before the first intra frame");
+  }
+  if (intra && payload.empty()) {
+    return absl::DataLossError(
+        absl::StrCat("group ", motion::JointGroupName(layout_.group),
+                     ": intra frame without payload"));
+  }
+  if (mode_ == CodecMode::kLossless) {
+    return DecodeLossless(payload, intra, recon);
+  }
+  const int n = layout_.size();
+  if (intra) {
+    models_.Reset();
+    for (ChannelHistory& h : history_) h.Reset();
+    synchronized_ = true;
+  }
+  std::fill(levels_.begin(), levels_.end(), 0);
+  if (!payload.empty()) {
+    RangeDecoder dec(payload);
+    if (absl::Status s = DecodeStep(dec, models_, intra, &coded_step_);
+        !s.ok()) {
+      synchronized_ = false;
+      return s;
+    }
+    uint32_t previous = 0;
+    for (int i = 0; i < n; ++i) {
+      IntegerContext& ctx = intra                 ? models_.intra
+                            : layout_.rotation[i] ? models_.rotation
+                                                  : models_.translation;
+      const int selector = intra
+                               ? IntegerMagnitudeBucket(previous)
+                               : Selector(history_[i].last_magnitude, previous);
+      levels_[i] = DecodeInteger(dec, ctx, selector);
+      previous = IntegerMagnitude(levels_[i]);
+      if (Absurd(levels_[i], layout_.Step(i, coded_step_))) {
+        synchronized_ = false;
+        return absl::DataLossError("residual out of range");
+      }
+    }
+    if (absl::Status s = Finish(dec, layout_.group); !s.ok()) {
+      synchronized_ = false;
+      return s;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const int c = layout_.channels[i];
+    const bool rot = layout_.rotation[i];
+    const double step = layout_.Step(i, payload.empty() ? 0 : coded_step_);
+    const double base = intra ? 0.0 : history_[i].Predict(rot);
+    double r = base + levels_[i] * step;
+    if (rot) r = motion::WrapAngle(r);
+    recon[c] = r;
+    history_[i].Commit(r, rot);
+    history_[i].last_magnitude = IntegerMagnitude(levels_[i]);
+  }
+  return absl::OkStatus();
+}
+
+absl::Status GroupDecoder::DecodeLossless(absl::Span<const uint8_t> payload,
+                                          bool intra, double* recon) {
+  const int n = layout_.size();
+  if (intra) {
+    models_.Reset();
+    std::fill(lossless_prev_.begin(), lossless_prev_.end(),
+              FloatToOrdered(0.0f));
+    synchronized_ = true;
+  }
+  if (payload.empty()) {
+    for (int i = 0; i < n; ++i) {
+      recon[layout_.channels[i]] =
+          static_cast<double>(OrderedToFloat(lossless_prev_[i]));
+      history_[i].last_magnitude = 0;
+    }
+    return absl::OkStatus();
+  }
+  RangeDecoder dec(payload);
+  uint32_t previous = 0;
+  constexpr int32_t kEscape = int32_t{1} << 30;
+  for (int i = 0; i < n; ++i) {
+    const int32_t coded = DecodeInteger(
+        dec, models_.rotation, Selector(history_[i].last_magnitude, previous));
+    uint32_t o;
+    if (coded >= kEscape || coded <= -kEscape) {
+      o = dec.DecodeBypass(32);
+    } else {
+      o = static_cast<uint32_t>(static_cast<int64_t>(lossless_prev_[i]) +
+                                coded);
+    }
+    previous = IntegerMagnitude(coded);
+    history_[i].last_magnitude = previous;
+    lossless_prev_[i] = o;
+    recon[layout_.channels[i]] = static_cast<double>(OrderedToFloat(o));
+  }
+  if (absl::Status s = Finish(dec, layout_.group); !s.ok()) {
+    synchronized_ = false;
+    return s;
+  }
+  return absl::OkStatus();
+}
+
+absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
+                                       bool intra, int frames,
+                                       motion::FrameMatrix* recon) {
+  const int n = layout_.size();
+  if (n == 0 || frames == 0) return absl::OkStatus();
+  if (!intra && !synchronized_) {
+    return absl::FailedPreconditionError(
+        "an inter block before the first intra block");
+  }
+  if (intra && payload.empty()) {
+    return absl::DataLossError(
+        absl::StrCat("group ", motion::JointGroupName(layout_.group),
+                     ": intra block without payload"));
+  }
+  if (intra) {
+    models_.Reset();
+    for (ChannelHistory& h : history_) h.Reset();
+    synchronized_ = true;
+  }
+  const int anchor_pos = intra ? 0 : -1;
+  const int span = frames - 1 - anchor_pos;
+  const int m = std::max(span - 1, 0);
+  std::vector<int32_t> anchors(n, 0), keys(n, 0), lasts(n, 0);
+  std::vector<int32_t> coefficients(static_cast<size_t>(n) * m, 0);
+  if (!payload.empty()) {
+    RangeDecoder dec(payload);
+    if (absl::Status s = DecodeStep(dec, models_, intra, &coded_step_);
+        !s.ok()) {
+      synchronized_ = false;
+      return s;
+    }
+    uint32_t previous_last = 0, previous_anchor = 0;
+    for (int i = 0; i < n; ++i) {
+      if (intra) {
+        anchors[i] = DecodeInteger(dec, models_.intra,
+                                   IntegerMagnitudeBucket(previous_anchor));
+        previous_anchor = IntegerMagnitude(anchors[i]);
+        if (frames == 1) continue;
+      }
+      keys[i] = DecodeInteger(
+          dec, models_.key, IntegerMagnitudeBucket(history_[i].last_magnitude));
+      const int32_t last = DecodeInteger(dec, models_.last,
+                                         IntegerMagnitudeBucket(previous_last));
+      if (last < 0 || last > m) {
+        synchronized_ = false;
+        return absl::DataLossError(
+            absl::StrCat("group ", motion::JointGroupName(layout_.group),
+                         ": coefficient count ", last, " out of range"));
+      }
+      lasts[i] = last;
+      previous_last = static_cast<uint32_t>(last);
+      uint32_t previous = IntegerMagnitude(keys[i]);
+      for (int k = 0; k < last; ++k) {
+        int32_t& v = coefficients[static_cast<size_t>(i) * m + k];
+        v = DecodeInteger(dec, models_.coefficients[CoefficientContext(k)],
+                          IntegerMagnitudeBucket(previous));
+        previous = IntegerMagnitude(v);
+      }
+      if (!dec.ok()) break;
+    }
+    if (absl::Status s = Finish(dec, layout_.group); !s.ok()) {
+      synchronized_ = false;
+      return s;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const int c = layout_.channels[i];
+    const bool rot = layout_.rotation[i];
+    const double step = layout_.Step(i, payload.empty() ? 0 : coded_step_);
+    if (Absurd(anchors[i], step) || Absurd(keys[i], step * kKeyStepScale)) {
+      synchronized_ = false;
+      return absl::DataLossError("value out of range");
+    }
+    const double anchor = intra ? anchors[i] * step : history_[i].r1;
+    const double key = anchor + keys[i] * step * kKeyStepScale;
+    dequantized_.assign(m, 0.0);
+    for (int k = 0; k < lasts[i]; ++k) {
+      dequantized_[k] = coefficients[static_cast<size_t>(i) * m + k] * step *
+                        CoefficientStepScale(k, m, sample_rate_hz_);
+    }
+    ReconstructBlockChannel(anchor, key, intra, frames, dequantized_.data(), m,
+                            rot, &basis_, &scratch_, recon->data() + c,
+                            static_cast<int>(recon->cols()));
+    history_[i].r1 = (*recon)(frames - 1, c);
+    history_[i].frames = 1;
+    history_[i].last_magnitude = IntegerMagnitude(keys[i]);
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace mocast::codec

@@ -1,0 +1,58 @@
+// GroupDecoder: reads the payloads GroupEncoder (codec/group_encoder.h)
+// writes for one joint group and reconstructs its channels, bit for bit as
+// the encoder did. An empty payload means "nothing sent": the reconstruction
+// follows from the decoder's state alone.
+//
+// Corrupt input gives DataLoss (the group's state is then unreliable until
+// the next intra frame) and never undefined behaviour. Not thread-safe.
+#ifndef MOCAST_CODEC_GROUP_DECODER_H_
+#define MOCAST_CODEC_GROUP_DECODER_H_
+
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/types/span.h"
+#include "codec/group_coder_shared.h"
+#include "codec/stream_header.h"
+#include "motion/clip.h"
+
+namespace mocast::codec {
+
+class GroupDecoder {
+ public:
+  GroupDecoder(const StreamHeader& header, motion::JointGroup group);
+
+  const GroupLayout& layout() const { return layout_; }
+  // True once an intra payload has been decoded.
+  bool synchronized() const { return synchronized_; }
+
+  // Low-delay and lossless modes: one frame; writes the group's channels of
+  // `recon` (a whole frame). FailedPrecondition for an inter payload before
+  // the first intra one.
+  absl::Status DecodeFrame(absl::Span<const uint8_t> payload, bool intra,
+                           double* recon);
+
+  // Block mode: `frames` frames; writes rows 0..frames-1 of *recon (which
+  // must have at least that many rows).
+  absl::Status DecodeBlock(absl::Span<const uint8_t> payload, bool intra,
+                           int frames, motion::FrameMatrix* recon);
+
+ private:
+  absl::Status DecodeLossless(absl::Span<const uint8_t> payload, bool intra,
+                              double* recon);
+
+  GroupLayout layout_;
+  double sample_rate_hz_;
+  CodecMode mode_;
+  GroupModels models_;
+  int coded_step_ = 0;
+  bool synchronized_ = false;
+  std::vector<ChannelHistory> history_;
+  std::vector<uint32_t> lossless_prev_;
+  std::vector<double> basis_, scratch_, dequantized_;
+  std::vector<int32_t> levels_;
+};
+
+}  // namespace mocast::codec
+
+#endif  // MOCAST_CODEC_GROUP_DECODER_H_

@@ -1,0 +1,299 @@
+#include "codec/group_encoder.h"
+
+#include <cmath>
+
+#include "codec/integer_encoder.h"
+#include "codec/range_encoder.h"
+#include "motion/angle.h"
+
+namespace mocast::codec {
+
+namespace {
+
+// Dead zone of the quantizer, as a fraction of the step: |u| < (0.5 + z) q
+// quantizes to zero. Zeros are cheap and the noise feedback carries the
+// rounding error into later frames.
+constexpr double kDeadZone = 0.15;
+// Noise feedback: the part of the last reconstruction error added to the
+// next quantizer input, shaping the error spectrum as 1 / (1 - rho z^-1).
+constexpr double kFeedback = 0.6;
+
+int32_t Quantize(double u, double step, double dead_zone) {
+  const double a = std::abs(u) / step;
+  double level = std::floor(a + 0.5 - dead_zone);
+  if (level < 0) level = 0;
+  level = std::min(level, 1e9);
+  const int32_t k = static_cast<int32_t>(level);
+  return u < 0 ? -k : k;
+}
+
+int Selector(uint32_t previous_same_channel, uint32_t previous_channel) {
+  return std::min(kIntegerSelectors - 1,
+                  std::max(IntegerMagnitudeBucket(previous_same_channel),
+                           IntegerMagnitudeBucket(previous_channel)));
+}
+
+void EncodeStep(RangeEncoder& enc, GroupModels& models, bool intra,
+                int step_index, int* coded_step) {
+  if (intra) {
+    enc.EncodeBypass(static_cast<uint32_t>(step_index), 7);
+  } else if (step_index == *coded_step) {
+    enc.EncodeBit(models.step_changed, 0);
+  } else {
+    enc.EncodeBit(models.step_changed, 1);
+    EncodeInteger(enc, models.step_delta, 0, step_index - *coded_step);
+  }
+  *coded_step = step_index;
+}
+
+}  // namespace
+
+GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
+    : layout_(header.skeleton, group,
+              TranslationUnitsPerDegree(header.skeleton)),
+      sample_rate_hz_(header.sample_rate_hz),
+      mode_(header.mode),
+      history_(layout_.size()),
+      feedback_(layout_.size(), 0.0),
+      last_original_(layout_.size(), 0.0),
+      lossless_prev_(layout_.size(), FloatToOrdered(0.0f)),
+      levels_(layout_.size(), 0) {}
+
+void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
+                               double* recon, std::string* payload) {
+  payload->clear();
+  if (layout_.size() == 0) return;
+  if (mode_ == CodecMode::kLossless) {
+    EncodeLossless(frame, intra, recon, payload);
+    return;
+  }
+  step_index = std::clamp(step_index, 0, kMaxStepIndex);
+  const int n = layout_.size();
+  bool any = intra;
+  for (int i = 0; i < n; ++i) {
+    const int c = layout_.channels[i];
+    const bool rot = layout_.rotation[i];
+    const double step = layout_.Step(i, step_index);
+    if (intra) {
+      const double x = rot ? motion::WrapAngle(frame[c]) : frame[c];
+      levels_[i] = Quantize(x, step, 0.0);
+    } else {
+      const double p = history_[i].Predict(rot);
+      const double d =
+          rot ? motion::WrappedDifference(frame[c], p) : frame[c] - p;
+      levels_[i] = Quantize(d + kFeedback * feedback_[i], step, kDeadZone);
+      any |= levels_[i] != 0;
+    }
+  }
+  if (intra) {
+    models_.Reset();
+    for (ChannelHistory& h : history_) h.Reset();
+  }
+  bytes_.clear();
+  if (any) {
+    RangeEncoder enc(&bytes_);
+    EncodeStep(enc, models_, intra, step_index, &coded_step_);
+    uint32_t previous = 0;
+    for (int i = 0; i < n; ++i) {
+      IntegerContext& ctx = intra                 ? models_.intra
+                            : layout_.rotation[i] ? models_.rotation
+                                                  : models_.translation;
+      const int selector = intra
+                               ? IntegerMagnitudeBucket(previous)
+                               : Selector(history_[i].last_magnitude, previous);
+      EncodeInteger(enc, ctx, selector, levels_[i]);
+      previous = IntegerMagnitude(levels_[i]);
+    }
+    enc.Finish();
+  }
+  payload->assign(bytes_.begin(), bytes_.end());
+  for (int i = 0; i < n; ++i) {
+    const int c = layout_.channels[i];
+    const bool rot = layout_.rotation[i];
+    const double step = layout_.Step(i, any ? coded_step_ : 0);
+    const double base = intra ? 0.0 : history_[i].Predict(rot);
+    double r = base + levels_[i] * step;
+    if (rot) r = motion::WrapAngle(r);
+    recon[c] = r;
+    feedback_[i] = rot ? motion::WrappedDifference(r, frame[c]) : r - frame[c];
+    history_[i].Commit(r, rot);
+    history_[i].last_magnitude = IntegerMagnitude(levels_[i]);
+  }
+}
+
+void GroupEncoder::EncodeLossless(const double* frame, bool intra,
+                                  double* recon, std::string* payload) {
+  const int n = layout_.size();
+  if (intra) {
+    models_.Reset();
+    std::fill(lossless_prev_.begin(), lossless_prev_.end(),
+              FloatToOrdered(0.0f));
+  }
+  bytes_.clear();
+  RangeEncoder enc(&bytes_);
+  uint32_t previous = 0;
+  bool any = intra;
+  for (int i = 0; i < n; ++i) {
+    const float v = static_cast<float>(frame[layout_.channels[i]]);
+    const uint32_t o = FloatToOrdered(v);
+    any |= o != lossless_prev_[i];
+  }
+  if (any) {
+    for (int i = 0; i < n; ++i) {
+      const int c = layout_.channels[i];
+      const float v = static_cast<float>(frame[c]);
+      const uint32_t o = FloatToOrdered(v);
+      const int64_t delta =
+          static_cast<int64_t>(o) - static_cast<int64_t>(lossless_prev_[i]);
+      // Deltas of 2^30 or more escape to 33 raw bits.
+      constexpr int64_t kEscape = int64_t{1} << 30;
+      const int32_t coded =
+          static_cast<int32_t>(std::clamp<int64_t>(delta, -kEscape, kEscape));
+      EncodeInteger(enc, models_.rotation,
+                    Selector(history_[i].last_magnitude, previous), coded);
+      if (coded == kEscape || coded == -kEscape) {
+        enc.EncodeBypass(o, 32);
+      }
+      previous = IntegerMagnitude(coded);
+      history_[i].last_magnitude = previous;
+      lossless_prev_[i] = o;
+      recon[c] = static_cast<double>(v);
+    }
+    enc.Finish();
+  } else {
+    for (int i = 0; i < n; ++i) {
+      recon[layout_.channels[i]] =
+          static_cast<double>(OrderedToFloat(lossless_prev_[i]));
+      history_[i].last_magnitude = 0;
+    }
+  }
+  payload->assign(bytes_.begin(), bytes_.end());
+}
+
+void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
+                               int step_index, motion::FrameMatrix* recon,
+                               std::string* payload) {
+  payload->clear();
+  const int n = layout_.size();
+  const int f = static_cast<int>(frames.rows());
+  if (n == 0 || f == 0) return;
+  step_index = std::clamp(step_index, 0, kMaxStepIndex);
+  if (intra) {
+    models_.Reset();
+    for (ChannelHistory& h : history_) h.Reset();
+  }
+  const int anchor_pos = intra ? 0 : -1;
+  const int span = f - 1 - anchor_pos;
+  const int m = std::max(span - 1, 0);
+  struct Coded {
+    int32_t anchor = 0, key = 0, last = 0;
+    std::vector<int32_t> coefficients;
+  };
+  std::vector<Coded> coded(n);
+  std::vector<double> y(f);
+  bool any = intra;
+  for (int i = 0; i < n; ++i) {
+    const int c = layout_.channels[i];
+    const bool rot = layout_.rotation[i];
+    const double step = layout_.Step(i, step_index);
+    Coded& out = coded[i];
+    // The anchor, and the input unwrapped into a continuous curve near it.
+    double anchor;
+    if (intra) {
+      const double x0 = rot ? motion::WrapAngle(frames(0, c)) : frames(0, c);
+      out.anchor = Quantize(x0, step, 0.0);
+      anchor = out.anchor * step;
+      y[0] = rot ? anchor + motion::WrappedDifference(frames(0, c), anchor)
+                 : frames(0, c);
+    } else {
+      anchor = history_[i].r1;
+    }
+    double previous_x = intra ? frames(0, c) : last_original_[i];
+    double previous_y =
+        intra ? y[0]
+              : (rot ? anchor + motion::WrappedDifference(previous_x, anchor)
+                     : previous_x);
+    for (int t = intra ? 1 : 0; t < f; ++t) {
+      y[t] = previous_y +
+             (rot ? motion::WrappedDifference(frames(t, c), previous_x)
+                  : frames(t, c) - previous_x);
+      previous_x = frames(t, c);
+      previous_y = y[t];
+    }
+    last_original_[i] = frames(f - 1, c);
+    if (intra && f == 1) continue;
+    const double key_step = step * kKeyStepScale;
+    out.key = Quantize(y[f - 1] - anchor, key_step, kDeadZone);
+    const double key = anchor + out.key * key_step;
+    any |= out.key != 0;
+    // Interior residual from the line, its DST, quantized per band.
+    scratch_.resize(m);
+    for (int t = 0; t < m; ++t) {
+      const int pos = anchor_pos + 1 + t;
+      scratch_[t] = y[pos] - (anchor + (key - anchor) * (t + 1) / span);
+    }
+    coefficients_.resize(m);
+    if (m > 0) DstI(scratch_.data(), coefficients_.data(), m, &basis_);
+    out.coefficients.assign(m, 0);
+    for (int k = 0; k < m; ++k) {
+      out.coefficients[k] = Quantize(
+          coefficients_[k], step * CoefficientStepScale(k, m, sample_rate_hz_),
+          kDeadZone);
+      if (out.coefficients[k] != 0) out.last = k + 1;
+    }
+    any |= out.last != 0;
+  }
+
+  bytes_.clear();
+  if (any) {
+    RangeEncoder enc(&bytes_);
+    EncodeStep(enc, models_, intra, step_index, &coded_step_);
+    uint32_t previous_last = 0, previous_anchor = 0;
+    for (int i = 0; i < n; ++i) {
+      const Coded& out = coded[i];
+      if (intra) {
+        EncodeInteger(enc, models_.intra,
+                      IntegerMagnitudeBucket(previous_anchor), out.anchor);
+        previous_anchor = IntegerMagnitude(out.anchor);
+        if (f == 1) continue;
+      }
+      EncodeInteger(enc, models_.key,
+                    IntegerMagnitudeBucket(history_[i].last_magnitude),
+                    out.key);
+      EncodeInteger(enc, models_.last, IntegerMagnitudeBucket(previous_last),
+                    out.last);
+      previous_last = static_cast<uint32_t>(out.last);
+      uint32_t previous = IntegerMagnitude(out.key);
+      for (int k = 0; k < out.last; ++k) {
+        EncodeInteger(enc, models_.coefficients[CoefficientContext(k)],
+                      IntegerMagnitudeBucket(previous), out.coefficients[k]);
+        previous = IntegerMagnitude(out.coefficients[k]);
+      }
+    }
+    enc.Finish();
+  }
+  payload->assign(bytes_.begin(), bytes_.end());
+
+  std::vector<double> dequantized;
+  for (int i = 0; i < n; ++i) {
+    const int c = layout_.channels[i];
+    const bool rot = layout_.rotation[i];
+    const double step = layout_.Step(i, any ? coded_step_ : 0);
+    const Coded& out = coded[i];
+    const double anchor = intra ? out.anchor * step : history_[i].r1;
+    const double key = anchor + out.key * step * kKeyStepScale;
+    dequantized.assign(m, 0.0);
+    for (int k = 0; k < out.last; ++k) {
+      dequantized[k] = out.coefficients[k] * step *
+                       CoefficientStepScale(k, m, sample_rate_hz_);
+    }
+    ReconstructBlockChannel(anchor, key, intra, f, dequantized.data(), m, rot,
+                            &basis_, &scratch_, recon->data() + c,
+                            static_cast<int>(recon->cols()));
+    history_[i].r1 = (*recon)(f - 1, c);
+    history_[i].frames = 1;
+    history_[i].last_magnitude = IntegerMagnitude(out.key);
+  }
+}
+
+}  // namespace mocast::codec

@@ -1,0 +1,71 @@
+// GroupEncoder: codes the channels of one joint group into one payload per
+// packet. Low-delay mode: closed-loop prediction from the group's own
+// reconstructions (backward-adaptive first/second order, codec/
+// group_coder_shared.h), dead-zone quantization with noise feedback that
+// moves the quantization error towards low frequencies (which the VMSE
+// weighs least), context-adaptive binary arithmetic coding. Block mode: per
+// channel a keyframe at the block's end predicted from the previous block's
+// last reconstruction, and the interior as the DST-I of the residual from the
+// straight line between them, each coefficient quantized with a step
+// inversely proportional to its VMSE band weight. Lossless mode: float32 bit
+// patterns, order-preserving, predicted from the previous frame.
+//
+// The payload of a frame (block) in which nothing needs sending is empty; the
+// decoder then reconstructs from its prediction alone. The encoder's
+// reconstruction is exactly what GroupDecoder (codec/group_decoder.h) will
+// output.
+//
+// Not thread-safe. Holds its own copy of everything it needs.
+#ifndef MOCAST_CODEC_GROUP_ENCODER_H_
+#define MOCAST_CODEC_GROUP_ENCODER_H_
+
+#include <string>
+#include <vector>
+
+#include "codec/group_coder_shared.h"
+#include "codec/stream_header.h"
+#include "motion/clip.h"
+
+namespace mocast::codec {
+
+class GroupEncoder {
+ public:
+  GroupEncoder(const StreamHeader& header, motion::JointGroup group);
+  GroupEncoder(const GroupEncoder&) = default;  // a snapshot, for trials
+  GroupEncoder& operator=(const GroupEncoder&) = default;
+
+  const GroupLayout& layout() const { return layout_; }
+
+  // Low-delay and lossless modes: codes the group's channels of `frame` (a
+  // whole frame) at quantizer index `step_index`, writes their
+  // reconstruction into the same channels of `recon` and replaces *payload.
+  void EncodeFrame(const double* frame, bool intra, int step_index,
+                   double* recon, std::string* payload);
+
+  // Block mode: codes frames.rows() frames (at most the stream's block
+  // length) as one block.
+  void EncodeBlock(const motion::FrameMatrix& frames, bool intra,
+                   int step_index, motion::FrameMatrix* recon,
+                   std::string* payload);
+
+ private:
+  void EncodeLossless(const double* frame, bool intra, double* recon,
+                      std::string* payload);
+
+  GroupLayout layout_;
+  double sample_rate_hz_;
+  CodecMode mode_;
+  GroupModels models_;
+  int coded_step_ = -1;  // the step index the decoder knows; -1 before intra
+  std::vector<ChannelHistory> history_;
+  std::vector<double> feedback_;       // low delay: last reconstruction error
+  std::vector<double> last_original_;  // block: previous block's last input
+  std::vector<uint32_t> lossless_prev_;
+  std::vector<uint8_t> bytes_;
+  std::vector<double> basis_, scratch_, coefficients_;
+  std::vector<int32_t> levels_;
+};
+
+}  // namespace mocast::codec
+
+#endif  // MOCAST_CODEC_GROUP_ENCODER_H_

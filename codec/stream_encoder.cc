@@ -1,0 +1,214 @@
+#include "codec/stream_encoder.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace mocast::codec {
+
+using motion::JointGroup;
+using motion::kNumJointGroups;
+
+absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
+    const motion::Skeleton& skeleton, double sample_rate_hz,
+    const EncoderConfig& config) {
+  if (!(sample_rate_hz > 0 && sample_rate_hz <= 2000)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "sample rate ", sample_rate_hz, " Hz is not in (0, 2000]"));
+  }
+  if (skeleton.num_joints() == 0) {
+    return absl::InvalidArgumentError("empty skeleton");
+  }
+  if (!(config.intra_interval_s > 0) || !(config.block_duration_s > 0)) {
+    return absl::InvalidArgumentError(
+        "intra interval and block duration must be positive");
+  }
+  bool per_group = false;
+  for (double t : config.group_target_bps) {
+    if (!(t >= 0) || !std::isfinite(t)) {
+      return absl::InvalidArgumentError("a group target is not a rate");
+    }
+    per_group |= t > 0;
+  }
+  if (config.mode != CodecMode::kLossless && !per_group &&
+      !(config.target_bps > 0 && std::isfinite(config.target_bps))) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "target rate ", config.target_bps, " bit/s is not positive"));
+  }
+  StreamHeader header;
+  header.skeleton = skeleton;
+  header.sample_rate_hz = sample_rate_hz;
+  header.mode = config.mode;
+  header.block_frames =
+      config.mode == CodecMode::kBlock
+          ? std::max(4, static_cast<int>(std::floor(
+                            sample_rate_hz * config.block_duration_s + 1e-9)))
+          : 1;
+  header.groups = 0;
+  for (JointGroup g : motion::kAllJointGroups) {
+    if (HasGroup(config.groups, g) && !skeleton.group_channels(g).empty()) {
+      header.groups |= GroupBit(g);
+    }
+  }
+  if (header.groups == 0) {
+    return absl::InvalidArgumentError(
+        "none of the selected groups has a channel in this skeleton");
+  }
+  return std::unique_ptr<StreamEncoder>(
+      new StreamEncoder(std::move(header), config));
+}
+
+StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
+    : header_(std::move(header)), config_(config) {
+  const double fs = header_.sample_rate_hz;
+  frames_per_intra_ =
+      std::max(1, static_cast<int>(std::lround(config_.intra_interval_s * fs)));
+  groups_.resize(kNumJointGroups);
+  bool per_group = false;
+  for (double t : config_.group_target_bps) per_group |= t > 0;
+  for (JointGroup g : motion::kAllJointGroups) {
+    if (!HasGroup(header_.groups, g)) continue;
+    groups_[static_cast<int>(g)] = std::make_unique<GroupEncoder>(header_, g);
+    if (per_group) {
+      // A group without a target of its own gets the coarsest quantizer
+      // (a tiny target drives it there).
+      const double t = config_.group_target_bps[static_cast<int>(g)];
+      group_rate_[static_cast<int>(g)] = std::make_unique<RateController>(
+          t > 0 ? t : 1e-3, fs, frames_per_intra_);
+    }
+  }
+  if (!per_group) {
+    stream_rate_ = std::make_unique<RateController>(config_.target_bps, fs,
+                                                    frames_per_intra_);
+  }
+  if (header_.mode == CodecMode::kBlock) {
+    block_.resize(header_.block_frames, header_.skeleton.num_channels());
+  }
+}
+
+double StreamEncoder::measured_bps() const {
+  return frames_in_ > 0
+             ? total_bytes_ * 8.0 * header_.sample_rate_hz / frames_in_
+             : 0.0;
+}
+
+void StreamEncoder::AccountPacket(
+    const Packet& packet,
+    const std::array<std::string, kNumJointGroups>& payloads) {
+  total_bytes_ += static_cast<int64_t>(packet.bytes.size());
+  if (header_.mode == CodecMode::kLossless) return;
+  if (stream_rate_) {
+    stream_rate_->Update(static_cast<int64_t>(packet.bytes.size()) * 8,
+                         packet.num_frames, packet.intra);
+    if (stream_rate_->out_of_reach() && rate_warning_.empty()) {
+      rate_warning_ = absl::StrFormat(
+          "target %.0f bit/s is below what this skeleton needs at the "
+          "coarsest quantizer; reaching about %.0f bit/s",
+          stream_rate_->target_bps(), stream_rate_->measured_bps());
+    }
+    return;
+  }
+  for (int g = 0; g < kNumJointGroups; ++g) {
+    if (!group_rate_[g]) continue;
+    // A group's share of the packet: its payload plus its length byte.
+    const int64_t bytes = static_cast<int64_t>(payloads[g].size()) +
+                          (payloads[g].empty() ? 0 : 1);
+    group_rate_[g]->Update(bytes * 8, packet.num_frames, packet.intra);
+    if (group_rate_[g]->out_of_reach() && rate_warning_.empty() &&
+        config_.group_target_bps[g] > 0) {
+      rate_warning_ = absl::StrFormat(
+          "group %s: target %.0f bit/s is below what it needs at the "
+          "coarsest quantizer; reaching about %.0f bit/s",
+          motion::JointGroupName(static_cast<JointGroup>(g)),
+          group_rate_[g]->target_bps(), group_rate_[g]->measured_bps());
+    }
+  }
+}
+
+absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
+                                   std::vector<EncodedPacket>* out) {
+  const int channels = header_.skeleton.num_channels();
+  if (static_cast<int>(frame.size()) != channels) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame ", frames_in_, " has ", frame.size(),
+                     " values; the skeleton has ", channels, " channels"));
+  }
+  for (int c = 0; c < channels; ++c) {
+    if (!std::isfinite(frame[c])) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("frame ", frames_in_, " channel ",
+                       header_.skeleton.ChannelLabel(c), " is not finite"));
+    }
+  }
+  if (header_.mode == CodecMode::kBlock) {
+    block_.row(block_fill_) =
+        Eigen::Map<const Eigen::RowVectorXd>(frame.data(), channels);
+    ++block_fill_;
+    ++frames_in_;
+    if (block_fill_ == header_.block_frames) EmitBlock(out);
+    return absl::OkStatus();
+  }
+
+  const bool intra = intra_requested_ || frames_in_ >= next_intra_frame_;
+  if (intra) {
+    intra_requested_ = false;
+    next_intra_frame_ = frames_in_ + frames_per_intra_;
+  }
+  EncodedPacket packet;
+  packet.reconstruction.setZero(1, channels);
+  std::array<std::string, kNumJointGroups> payloads;
+  for (int g = 0; g < kNumJointGroups; ++g) {
+    if (!groups_[g]) continue;
+    const int step = stream_rate_     ? stream_rate_->step_index()
+                     : group_rate_[g] ? group_rate_[g]->step_index()
+                                      : 0;
+    groups_[g]->EncodeFrame(frame.data(), intra, step,
+                            packet.reconstruction.data(), &payloads[g]);
+  }
+  packet.packet.first_frame = frames_in_;
+  packet.packet.num_frames = 1;
+  packet.packet.intra = intra;
+  packet.packet.bytes = BuildPacket(intra, 0, payloads);
+  ++frames_in_;
+  AccountPacket(packet.packet, payloads);
+  out->push_back(std::move(packet));
+  return absl::OkStatus();
+}
+
+void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
+  const int frames = block_fill_;
+  if (frames == 0) return;
+  const int64_t first = frames_in_ - frames;
+  const bool intra = intra_requested_ || first >= next_intra_frame_;
+  if (intra) {
+    intra_requested_ = false;
+    next_intra_frame_ = first + frames_per_intra_;
+  }
+  EncodedPacket packet;
+  packet.reconstruction.setZero(frames, header_.skeleton.num_channels());
+  const motion::FrameMatrix input = block_.topRows(frames);
+  std::array<std::string, kNumJointGroups> payloads;
+  for (int g = 0; g < kNumJointGroups; ++g) {
+    if (!groups_[g]) continue;
+    const int step = stream_rate_     ? stream_rate_->step_index()
+                     : group_rate_[g] ? group_rate_[g]->step_index()
+                                      : 0;
+    groups_[g]->EncodeBlock(input, intra, step, &packet.reconstruction,
+                            &payloads[g]);
+  }
+  packet.packet.first_frame = first;
+  packet.packet.num_frames = frames;
+  packet.packet.intra = intra;
+  packet.packet.bytes =
+      BuildPacket(intra, frames == header_.block_frames ? 0 : frames, payloads);
+  block_fill_ = 0;
+  AccountPacket(packet.packet, payloads);
+  out->push_back(std::move(packet));
+}
+
+void StreamEncoder::Flush(std::vector<EncodedPacket>* out) {
+  if (header_.mode == CodecMode::kBlock) EmitBlock(out);
+}
+
+}  // namespace mocast::codec

@@ -1,0 +1,99 @@
+// StreamEncoder: encodes the frames of a motion stream (a skeleton at a
+// sample rate) into packets, one GroupEncoder per coded joint group, at a
+// target rate for the whole stream (one quantizer for all groups, which
+// maximises the pooled VPSNR) or per group.
+//
+// Low-delay and lossless modes emit one packet per frame, when the frame
+// arrives. Block mode emits one packet per block of header().block_frames
+// frames, when the block's last frame arrives (Flush() emits a partial one).
+// Packets carry their frames' reconstruction: exactly what StreamDecoder
+// (codec/stream_decoder.h) will output, for quality measurement without a
+// second decode.
+//
+// Not thread-safe: one encoder per stream tier, used from one thread at a
+// time.
+#ifndef MOCAST_CODEC_STREAM_ENCODER_H_
+#define MOCAST_CODEC_STREAM_ENCODER_H_
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+#include "codec/codec_config.h"
+#include "codec/group_encoder.h"
+#include "codec/packet.h"
+#include "codec/rate_controller.h"
+#include "codec/stream_header.h"
+#include "motion/clip.h"
+
+namespace mocast::codec {
+
+struct EncodedPacket {
+  Packet packet;
+  motion::FrameMatrix reconstruction;  // packet.num_frames x channels
+};
+
+class StreamEncoder {
+ public:
+  // InvalidArgument for a rate that is not in (0, 2000] Hz, a target that is
+  // not positive (lossy modes), no group with channels selected, or an intra
+  // interval or block duration that is not positive.
+  static absl::StatusOr<std::unique_ptr<StreamEncoder>> Create(
+      const motion::Skeleton& skeleton, double sample_rate_hz,
+      const EncoderConfig& config);
+
+  StreamEncoder(const StreamEncoder&) = delete;
+  StreamEncoder& operator=(const StreamEncoder&) = delete;
+
+  const StreamHeader& header() const { return header_; }
+  const EncoderConfig& config() const { return config_; }
+
+  // Encodes the next frame (skeleton().num_channels() finite values) and
+  // appends the packets completed by it to *out. InvalidArgument for a wrong
+  // value count or a non-finite value (nothing is encoded then).
+  absl::Status Encode(absl::Span<const double> frame,
+                      std::vector<EncodedPacket>* out);
+
+  // Block mode: emits the frames of a partial block. No-op otherwise.
+  void Flush(std::vector<EncodedPacket>* out);
+
+  // The next packet starts with an intra frame (block mode: the next block).
+  void RequestIntra() { intra_requested_ = true; }
+
+  // Set once, when the target lies below what the coarsest quantizer
+  // reaches: says so and gives the rate reached.
+  const std::string& rate_warning() const { return rate_warning_; }
+  // Bits per second spent on packets so far.
+  double measured_bps() const;
+  int64_t frames_encoded() const { return frames_in_; }
+
+ private:
+  StreamEncoder(StreamHeader header, EncoderConfig config);
+  void EmitBlock(std::vector<EncodedPacket>* out);
+  void AccountPacket(
+      const Packet& packet,
+      const std::array<std::string, motion::kNumJointGroups>& payloads);
+
+  StreamHeader header_;
+  EncoderConfig config_;
+  int frames_per_intra_ = 1;
+  std::vector<std::unique_ptr<GroupEncoder>> groups_;  // by JointGroup
+  // One controller for the stream, or one per group with its own target.
+  std::unique_ptr<RateController> stream_rate_;
+  std::array<std::unique_ptr<RateController>, motion::kNumJointGroups>
+      group_rate_;
+  int64_t frames_in_ = 0;
+  int64_t next_intra_frame_ = 0;
+  bool intra_requested_ = true;
+  motion::FrameMatrix block_;  // pending frames of the current block
+  int block_fill_ = 0;
+  int64_t total_bytes_ = 0;
+  std::string rate_warning_;
+};
+
+}  // namespace mocast::codec
+
+#endif  // MOCAST_CODEC_STREAM_ENCODER_H_
