@@ -56,6 +56,9 @@ struct EncoderConfig {
   // Seconds between intra frames (a decoder can start at any of them); at
   // least one frame.
   double intra_interval_s = 1.0;
+  // If in [0, 127]: a fixed quantizer index (step 0.0005 * 2^(i/8) degrees)
+  // instead of rate control; for experiments and benchmarks.
+  int fixed_step_index = -1;
   // Block mode: block length in seconds (frames = max(4, floor(rate * s))).
   double block_duration_s = 0.5;
 };

@@ -11,7 +11,7 @@ namespace mocast::codec {
 
 double StepForIndex(int index) {
   index = std::clamp(index, 0, kMaxStepIndex);
-  return kFinestStepDegrees * std::exp2(index / 8.0);
+  return kCoarsestStepDegrees * std::exp2((index - kMaxStepIndex) / 8.0);
 }
 
 double TranslationUnitsPerDegree(const motion::Skeleton& skeleton) {

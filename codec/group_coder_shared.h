@@ -20,11 +20,17 @@
 
 namespace mocast::codec {
 
-// Quantizer step indices: step(i) = kFinestStep * 2^(i / 8) degrees, i in
-// [0, kMaxStepIndex]: 0.0005 to ~30 degrees.
-inline constexpr int kMaxStepIndex = 127;
-inline constexpr double kFinestStepDegrees = 0.0005;
+// Quantizer step indices: step(i) = 180 * 2^((i - kMaxStepIndex) / 8)
+// degrees, i in [0, kMaxStepIndex]: about 5e-7 to 180 degrees (the finest
+// keeps 360 / step below 2^30; the coarsest sends almost nothing).
+inline constexpr int kMaxStepIndex = 228;
+inline constexpr double kCoarsestStepDegrees = 180.0;
 double StepForIndex(int index);
+
+// Levels of magnitude kLevelEscape or more are coded as an escape followed
+// by the level in 40 raw bits; quantizers clamp levels to kMaxLevel.
+inline constexpr int32_t kLevelEscape = int32_t{1} << 30;
+inline constexpr int64_t kMaxLevel = (int64_t{1} << 39) - 1;
 
 // Skeleton units per degree used to scale the step of translation channels:
 // a root displacement of one step moves the figure as much as a one-step
@@ -43,6 +49,15 @@ struct ChannelHistory {
   int frames = 0;  // reconstructions since the last intra frame, up to 2
   std::array<double, kBetas.size()> cost{};
   uint32_t last_magnitude = 0;  // |k| of the last coded residual
+  // Block mode: |level| of each coefficient of the previous block, and its
+  // count of significant coefficients.
+  std::vector<uint32_t> previous_block;
+  uint32_t previous_last = 0;
+
+  // |level| of coefficient k in the previous block (0 past its end).
+  uint32_t PreviousCoefficient(int k) const {
+    return k < static_cast<int>(previous_block.size()) ? previous_block[k] : 0;
+  }
 
   double Predict(bool rotation) const;
   // Records a reconstruction and updates the predictor costs.
@@ -59,6 +74,16 @@ void DstI(const double* in, double* out, int m, std::vector<double>* basis);
 // 7+ Hz) of DST-I coefficient k of length m at `sample_rate_hz`: the
 // coefficient is a sinusoid of (k + 1) * fs / (2 (m + 1)) Hz.
 double CoefficientWeight(int k, int m, double sample_rate_hz);
+
+// Block mode: the selector of a coefficient, from the magnitude of the one
+// before it in this block and of the same coefficient in the previous block.
+inline int CoefficientSelector(uint32_t previous_in_block,
+                               uint32_t same_in_previous_block) {
+  return std::min(kIntegerSelectors - 1,
+                  (IntegerMagnitudeBucket(previous_in_block) +
+                   IntegerMagnitudeBucket(same_in_previous_block) + 1) /
+                      2);
+}
 
 // Context (IntegerContext index) of block coefficient k.
 inline constexpr int kCoefficientContexts = 8;
@@ -77,6 +102,13 @@ struct GroupModels {
 
   void Reset() { *this = GroupModels(); }
 };
+
+// The context of a low-delay residual: one per group for rotations and one
+// for translations (per-channel contexts measured no better: they learn
+// again after every intra frame).
+inline IntegerContext& ResidualContext(GroupModels& m, bool rotation) {
+  return rotation ? m.rotation : m.translation;
+}
 
 // Lossless mode: float32 values as order-preserving unsigned integers.
 uint32_t FloatToOrdered(float v);
@@ -105,7 +137,7 @@ struct GroupLayout {
 
 // Block mode: the step of keyframe residuals and of DST coefficient k
 // relative to the channel step.
-inline constexpr double kKeyStepScale = 2.0;
+inline constexpr double kKeyStepScale = 1.0;
 inline double CoefficientStepScale(int k, int m, double sample_rate_hz) {
   return 1.0 / CoefficientWeight(k, m, sample_rate_hz);
 }

@@ -1,5 +1,7 @@
 #include "codec/group_decoder.h"
 
+#include <cmath>
+
 #include "absl/strings/str_cat.h"
 #include "codec/integer_decoder.h"
 #include "codec/range_decoder.h"
@@ -18,7 +20,10 @@ int Selector(uint32_t previous_same_channel, uint32_t previous_channel) {
 absl::Status DecodeStep(RangeDecoder& dec, GroupModels& models, bool intra,
                         int* coded_step) {
   if (intra) {
-    *coded_step = static_cast<int>(dec.DecodeBypass(7));
+    *coded_step = static_cast<int>(dec.DecodeBypass(8));
+    if (*coded_step > kMaxStepIndex) {
+      return absl::DataLossError("quantizer index out of range");
+    }
   } else if (dec.DecodeBit(models.step_changed)) {
     const int64_t step =
         int64_t{*coded_step} + DecodeInteger(dec, models.step_delta, 0);
@@ -37,9 +42,23 @@ absl::Status Finish(const RangeDecoder& dec, motion::JointGroup group) {
       "group ", motion::JointGroupName(group), ": ", dec.status().message()));
 }
 
+uint32_t Magnitude(int64_t level) {
+  return static_cast<uint32_t>(
+      std::min<int64_t>(level < 0 ? -level : level, kLevelEscape));
+}
+
+// Mirrors EncodeLevel of the group encoder.
+int64_t DecodeLevel(RangeDecoder& dec, IntegerContext& ctx, int selector) {
+  const int32_t coded = DecodeInteger(dec, ctx, selector);
+  if (coded < kLevelEscape && coded > -kLevelEscape) return coded;
+  const uint64_t hi = dec.DecodeBypass(20);
+  const uint64_t lo = dec.DecodeBypass(20);
+  return static_cast<int64_t>(hi << 20 | lo) - kMaxLevel - 1;
+}
+
 // A level that no encoder would write for a step (its reconstruction would
 // not be finite or would be absurdly large).
-bool Absurd(int32_t level, double step) {
+bool Absurd(int64_t level, double step) {
   return std::abs(static_cast<double>(level) * step) > 1e12;
 }
 
@@ -85,14 +104,13 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     }
     uint32_t previous = 0;
     for (int i = 0; i < n; ++i) {
-      IntegerContext& ctx = intra                 ? models_.intra
-                            : layout_.rotation[i] ? models_.rotation
-                                                  : models_.translation;
+      IntegerContext& ctx =
+          intra ? models_.intra : ResidualContext(models_, layout_.rotation[i]);
       const int selector = intra
                                ? IntegerMagnitudeBucket(previous)
                                : Selector(history_[i].last_magnitude, previous);
-      levels_[i] = DecodeInteger(dec, ctx, selector);
-      previous = IntegerMagnitude(levels_[i]);
+      levels_[i] = DecodeLevel(dec, ctx, selector);
+      previous = Magnitude(levels_[i]);
       if (Absurd(levels_[i], layout_.Step(i, coded_step_))) {
         synchronized_ = false;
         return absl::DataLossError("residual out of range");
@@ -110,9 +128,13 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     const double base = intra ? 0.0 : history_[i].Predict(rot);
     double r = base + levels_[i] * step;
     if (rot) r = motion::WrapAngle(r);
+    if (!std::isfinite(r)) {
+      synchronized_ = false;
+      return absl::DataLossError("decoded value is not finite");
+    }
     recon[c] = r;
     history_[i].Commit(r, rot);
-    history_[i].last_magnitude = IntegerMagnitude(levels_[i]);
+    history_[i].last_magnitude = Magnitude(levels_[i]);
   }
   return absl::OkStatus();
 }
@@ -124,6 +146,7 @@ absl::Status GroupDecoder::DecodeLossless(absl::Span<const uint8_t> payload,
     models_.Reset();
     std::fill(lossless_prev_.begin(), lossless_prev_.end(),
               FloatToOrdered(0.0f));
+    for (ChannelHistory& h : history_) h.Reset();
     synchronized_ = true;
   }
   if (payload.empty()) {
@@ -150,7 +173,13 @@ absl::Status GroupDecoder::DecodeLossless(absl::Span<const uint8_t> payload,
     previous = IntegerMagnitude(coded);
     history_[i].last_magnitude = previous;
     lossless_prev_[i] = o;
-    recon[layout_.channels[i]] = static_cast<double>(OrderedToFloat(o));
+    const float v = OrderedToFloat(o);
+    if (!std::isfinite(v)) {
+      // The encoder takes finite values only.
+      synchronized_ = false;
+      return absl::DataLossError("decoded value is not finite");
+    }
+    recon[layout_.channels[i]] = static_cast<double>(v);
   }
   if (absl::Status s = Finish(dec, layout_.group); !s.ok()) {
     synchronized_ = false;
@@ -181,8 +210,9 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
   const int anchor_pos = intra ? 0 : -1;
   const int span = frames - 1 - anchor_pos;
   const int m = std::max(span - 1, 0);
-  std::vector<int32_t> anchors(n, 0), keys(n, 0), lasts(n, 0);
-  std::vector<int32_t> coefficients(static_cast<size_t>(n) * m, 0);
+  std::vector<int64_t> anchors(n, 0), keys(n, 0);
+  std::vector<int32_t> lasts(n, 0);
+  std::vector<int64_t> coefficients(static_cast<size_t>(n) * m, 0);
   if (!payload.empty()) {
     RangeDecoder dec(payload);
     if (absl::Status s = DecodeStep(dec, models_, intra, &coded_step_);
@@ -193,15 +223,16 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     uint32_t previous_last = 0, previous_anchor = 0;
     for (int i = 0; i < n; ++i) {
       if (intra) {
-        anchors[i] = DecodeInteger(dec, models_.intra,
-                                   IntegerMagnitudeBucket(previous_anchor));
-        previous_anchor = IntegerMagnitude(anchors[i]);
+        anchors[i] = DecodeLevel(dec, models_.intra,
+                                 IntegerMagnitudeBucket(previous_anchor));
+        previous_anchor = Magnitude(anchors[i]);
         if (frames == 1) continue;
       }
-      keys[i] = DecodeInteger(
-          dec, models_.key, IntegerMagnitudeBucket(history_[i].last_magnitude));
-      const int32_t last = DecodeInteger(dec, models_.last,
-                                         IntegerMagnitudeBucket(previous_last));
+      keys[i] = DecodeLevel(dec, models_.key,
+                            IntegerMagnitudeBucket(history_[i].last_magnitude));
+      const int32_t last = DecodeInteger(
+          dec, models_.last,
+          CoefficientSelector(previous_last, history_[i].previous_last));
       if (last < 0 || last > m) {
         synchronized_ = false;
         return absl::DataLossError(
@@ -210,12 +241,13 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
       }
       lasts[i] = last;
       previous_last = static_cast<uint32_t>(last);
-      uint32_t previous = IntegerMagnitude(keys[i]);
+      uint32_t previous = Magnitude(keys[i]);
       for (int k = 0; k < last; ++k) {
-        int32_t& v = coefficients[static_cast<size_t>(i) * m + k];
-        v = DecodeInteger(dec, models_.coefficients[CoefficientContext(k)],
-                          IntegerMagnitudeBucket(previous));
-        previous = IntegerMagnitude(v);
+        int64_t& v = coefficients[static_cast<size_t>(i) * m + k];
+        v = DecodeLevel(
+            dec, models_.coefficients[CoefficientContext(k)],
+            CoefficientSelector(previous, history_[i].PreviousCoefficient(k)));
+        previous = Magnitude(v);
       }
       if (!dec.ok()) break;
     }
@@ -242,9 +274,19 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     ReconstructBlockChannel(anchor, key, intra, frames, dequantized_.data(), m,
                             rot, &basis_, &scratch_, recon->data() + c,
                             static_cast<int>(recon->cols()));
+    if (!recon->col(c).head(frames).allFinite()) {
+      synchronized_ = false;
+      return absl::DataLossError("decoded value is not finite");
+    }
     history_[i].r1 = (*recon)(frames - 1, c);
     history_[i].frames = 1;
-    history_[i].last_magnitude = IntegerMagnitude(keys[i]);
+    history_[i].last_magnitude = Magnitude(keys[i]);
+    history_[i].previous_last = static_cast<uint32_t>(lasts[i]);
+    history_[i].previous_block.assign(m, 0);
+    for (int k = 0; k < lasts[i]; ++k) {
+      history_[i].previous_block[k] =
+          Magnitude(coefficients[static_cast<size_t>(i) * m + k]);
+    }
   }
   return absl::OkStatus();
 }

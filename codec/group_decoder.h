@@ -50,7 +50,7 @@ class GroupDecoder {
   std::vector<ChannelHistory> history_;
   std::vector<uint32_t> lossless_prev_;
   std::vector<double> basis_, scratch_, dequantized_;
-  std::vector<int32_t> levels_;
+  std::vector<int64_t> levels_;
 };
 
 }  // namespace mocast::codec

@@ -14,17 +14,39 @@ namespace {
 // quantizes to zero. Zeros are cheap and the noise feedback carries the
 // rounding error into later frames.
 constexpr double kDeadZone = 0.15;
+// Block mode quantizes its coefficients by plain rounding: measured on the
+// development clips, a dead zone there costs more quality than it saves.
+constexpr double kBlockDeadZone = 0.0;
 // Noise feedback: the part of the last reconstruction error added to the
 // next quantizer input, shaping the error spectrum as 1 / (1 - rho z^-1).
 constexpr double kFeedback = 0.6;
 
-int32_t Quantize(double u, double step, double dead_zone) {
+int64_t Quantize(double u, double step, double dead_zone) {
   const double a = std::abs(u) / step;
   double level = std::floor(a + 0.5 - dead_zone);
   if (level < 0) level = 0;
-  level = std::min(level, 1e9);
-  const int32_t k = static_cast<int32_t>(level);
+  level = std::min(level, static_cast<double>(kMaxLevel));
+  const int64_t k = static_cast<int64_t>(level);
   return u < 0 ? -k : k;
+}
+
+uint32_t Magnitude(int64_t level) {
+  return static_cast<uint32_t>(
+      std::min<int64_t>(level < 0 ? -level : level, kLevelEscape));
+}
+
+// A level with the integer coder; magnitudes of 2^30 and more escape to 40
+// raw bits.
+void EncodeLevel(RangeEncoder& enc, IntegerContext& ctx, int selector,
+                 int64_t level) {
+  const int32_t coded = static_cast<int32_t>(
+      std::clamp<int64_t>(level, -kLevelEscape, kLevelEscape));
+  EncodeInteger(enc, ctx, selector, coded);
+  if (coded == kLevelEscape || coded == -kLevelEscape) {
+    const uint64_t biased = static_cast<uint64_t>(level + kMaxLevel + 1);
+    enc.EncodeBypass(static_cast<uint32_t>(biased >> 20), 20);
+    enc.EncodeBypass(static_cast<uint32_t>(biased & 0xFFFFF), 20);
+  }
 }
 
 int Selector(uint32_t previous_same_channel, uint32_t previous_channel) {
@@ -36,7 +58,7 @@ int Selector(uint32_t previous_same_channel, uint32_t previous_channel) {
 void EncodeStep(RangeEncoder& enc, GroupModels& models, bool intra,
                 int step_index, int* coded_step) {
   if (intra) {
-    enc.EncodeBypass(static_cast<uint32_t>(step_index), 7);
+    enc.EncodeBypass(static_cast<uint32_t>(step_index), 8);
   } else if (step_index == *coded_step) {
     enc.EncodeBit(models.step_changed, 0);
   } else {
@@ -95,14 +117,13 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
     EncodeStep(enc, models_, intra, step_index, &coded_step_);
     uint32_t previous = 0;
     for (int i = 0; i < n; ++i) {
-      IntegerContext& ctx = intra                 ? models_.intra
-                            : layout_.rotation[i] ? models_.rotation
-                                                  : models_.translation;
+      IntegerContext& ctx =
+          intra ? models_.intra : ResidualContext(models_, layout_.rotation[i]);
       const int selector = intra
                                ? IntegerMagnitudeBucket(previous)
                                : Selector(history_[i].last_magnitude, previous);
-      EncodeInteger(enc, ctx, selector, levels_[i]);
-      previous = IntegerMagnitude(levels_[i]);
+      EncodeLevel(enc, ctx, selector, levels_[i]);
+      previous = Magnitude(levels_[i]);
     }
     enc.Finish();
   }
@@ -117,7 +138,7 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
     recon[c] = r;
     feedback_[i] = rot ? motion::WrappedDifference(r, frame[c]) : r - frame[c];
     history_[i].Commit(r, rot);
-    history_[i].last_magnitude = IntegerMagnitude(levels_[i]);
+    history_[i].last_magnitude = Magnitude(levels_[i]);
   }
 }
 
@@ -128,6 +149,7 @@ void GroupEncoder::EncodeLossless(const double* frame, bool intra,
     models_.Reset();
     std::fill(lossless_prev_.begin(), lossless_prev_.end(),
               FloatToOrdered(0.0f));
+    for (ChannelHistory& h : history_) h.Reset();
   }
   bytes_.clear();
   RangeEncoder enc(&bytes_);
@@ -186,8 +208,9 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   const int span = f - 1 - anchor_pos;
   const int m = std::max(span - 1, 0);
   struct Coded {
-    int32_t anchor = 0, key = 0, last = 0;
-    std::vector<int32_t> coefficients;
+    int64_t anchor = 0, key = 0;
+    int32_t last = 0;
+    std::vector<int64_t> coefficients;
   };
   std::vector<Coded> coded(n);
   std::vector<double> y(f);
@@ -223,7 +246,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     last_original_[i] = frames(f - 1, c);
     if (intra && f == 1) continue;
     const double key_step = step * kKeyStepScale;
-    out.key = Quantize(y[f - 1] - anchor, key_step, kDeadZone);
+    out.key = Quantize(y[f - 1] - anchor, key_step, kBlockDeadZone);
     const double key = anchor + out.key * key_step;
     any |= out.key != 0;
     // Interior residual from the line, its DST, quantized per band.
@@ -252,22 +275,25 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     for (int i = 0; i < n; ++i) {
       const Coded& out = coded[i];
       if (intra) {
-        EncodeInteger(enc, models_.intra,
-                      IntegerMagnitudeBucket(previous_anchor), out.anchor);
-        previous_anchor = IntegerMagnitude(out.anchor);
+        EncodeLevel(enc, models_.intra, IntegerMagnitudeBucket(previous_anchor),
+                    out.anchor);
+        previous_anchor = Magnitude(out.anchor);
         if (f == 1) continue;
       }
-      EncodeInteger(enc, models_.key,
-                    IntegerMagnitudeBucket(history_[i].last_magnitude),
-                    out.key);
-      EncodeInteger(enc, models_.last, IntegerMagnitudeBucket(previous_last),
-                    out.last);
+      EncodeLevel(enc, models_.key,
+                  IntegerMagnitudeBucket(history_[i].last_magnitude), out.key);
+      EncodeInteger(
+          enc, models_.last,
+          CoefficientSelector(previous_last, history_[i].previous_last),
+          out.last);
       previous_last = static_cast<uint32_t>(out.last);
-      uint32_t previous = IntegerMagnitude(out.key);
+      uint32_t previous = Magnitude(out.key);
       for (int k = 0; k < out.last; ++k) {
-        EncodeInteger(enc, models_.coefficients[CoefficientContext(k)],
-                      IntegerMagnitudeBucket(previous), out.coefficients[k]);
-        previous = IntegerMagnitude(out.coefficients[k]);
+        EncodeLevel(
+            enc, models_.coefficients[CoefficientContext(k)],
+            CoefficientSelector(previous, history_[i].PreviousCoefficient(k)),
+            out.coefficients[k]);
+        previous = Magnitude(out.coefficients[k]);
       }
     }
     enc.Finish();
@@ -292,7 +318,12 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
                             static_cast<int>(recon->cols()));
     history_[i].r1 = (*recon)(f - 1, c);
     history_[i].frames = 1;
-    history_[i].last_magnitude = IntegerMagnitude(out.key);
+    history_[i].last_magnitude = Magnitude(out.key);
+    history_[i].previous_last = static_cast<uint32_t>(out.last);
+    history_[i].previous_block.assign(m, 0);
+    for (int k = 0; k < out.last; ++k) {
+      history_[i].previous_block[k] = Magnitude(out.coefficients[k]);
+    }
   }
 }
 

@@ -63,7 +63,7 @@ class GroupEncoder {
   std::vector<uint32_t> lossless_prev_;
   std::vector<uint8_t> bytes_;
   std::vector<double> basis_, scratch_, coefficients_;
-  std::vector<int32_t> levels_;
+  std::vector<int64_t> levels_;
 };
 
 }  // namespace mocast::codec

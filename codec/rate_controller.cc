@@ -8,21 +8,27 @@
 namespace mocast::codec {
 
 namespace {
-// Index units per doubling of the rate the controller corrects.
-constexpr double kGain = 6.0;
+// Index units per doubling of the rate the controller corrects, at least
+// and at most (the gain follows the bits per channel-sample).
+constexpr double kMinGain = 6.0;
+constexpr double kMaxGain = 64.0;
 // Time constants in seconds: rate average, correction, bucket drain.
-constexpr double kAverageS = 0.3;
-constexpr double kCorrectS = 0.3;
-constexpr double kDrainS = 1.0;
-// Start at a 1 degree step.
-constexpr int kInitialIndex = 88;
+// The index loop (average and correction) is several times faster than the
+// bucket loop, which keeps the cascade from oscillating.
+constexpr double kAverageS = 0.2;
+constexpr double kCorrectS = 0.1;
+constexpr double kDrainS = 2.0;
+// Start at a 1 degree step: 180 * 2^((i - 228) / 8) = 1.
+constexpr int kInitialIndex = 168;
 }  // namespace
 
 RateController::RateController(double target_bps, double sample_rate_hz,
-                               int frames_per_intra)
+                               int frames_per_intra, int channels)
     : target_bps_(target_bps),
       sample_rate_hz_(sample_rate_hz),
       frames_per_intra_(std::max(frames_per_intra, 1)),
+      channels_(std::max(channels, 1)),
+      wanted_bits_per_frame_(target_bps / sample_rate_hz),
       index_f_(kInitialIndex),
       index_(kInitialIndex) {}
 
@@ -31,12 +37,21 @@ double RateController::measured_bps() const {
                            : 0.0;
 }
 
+void RateController::SetIndex(int index) {
+  index_ = std::clamp(index, 0, kMaxStepIndex);
+  index_f_ = index_;
+}
+
 void RateController::Update(int64_t bits, int frames, bool intra) {
   if (frames <= 0) return;
+  const bool warming_up = total_frames_ < sample_rate_hz_;
   total_bits_ += bits;
   total_frames_ += frames;
   const double target_per_frame = target_bps_ / sample_rate_hz_;
   bucket_bits_ += bits - target_per_frame * frames;
+  // The first second finds the operating point; its over- or underspend is
+  // not paid back afterwards (that would only swing the next seconds).
+  if (warming_up && total_frames_ >= sample_rate_hz_) bucket_bits_ = 0;
   const double seconds = frames / sample_rate_hz_;
   // In the first second adapt three times faster.
   const double warmup = total_frames_ < sample_rate_hz_ ? 3.0 : 1.0;
@@ -64,7 +79,10 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       std::clamp(
           1.0 - bucket_bits_ / (target_per_frame * sample_rate_hz_ * kDrainS),
           0.25, 4.0);
-  index_f_ += kGain * std::log2(expected / wanted) *
+  wanted_bits_per_frame_ = wanted;
+  const double gain =
+      std::clamp(8.0 * expected / channels_, kMinGain, kMaxGain);
+  index_f_ += gain * std::log2(expected / wanted) *
               std::min(1.0, seconds * warmup / kCorrectS);
   index_f_ = std::clamp(index_f_, 0.0, static_cast<double>(kMaxStepIndex));
   index_ = static_cast<int>(std::lround(index_f_));

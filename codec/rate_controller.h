@@ -7,7 +7,8 @@
 // configured intra interval. The controller moves a fractional index by the
 // log2 ratio of the expected rate to the rate wanted now, which is the
 // target corrected by the bits over or under budget so far (a bucket that
-// drains over about one second). Steps of one index change the quantizer by
+// drains over about two seconds, emptied once after the first second).
+// Steps of one index change the quantizer by
 // 2^(1/8), about 9 %.
 //
 // Not thread-safe.
@@ -21,14 +22,23 @@ namespace mocast::codec {
 class RateController {
  public:
   // `frames_per_intra`: frames between intra packets.
-  RateController(double target_bps, double sample_rate_hz,
-                 int frames_per_intra);
+  // `channels`: the channels coded under this controller (sets the gain:
+  // at b bits per channel-sample one index step changes the rate by about
+  // 1/(8 b) of an octave).
+  RateController(double target_bps, double sample_rate_hz, int frames_per_intra,
+                 int channels);
 
   int step_index() const { return index_; }
   double target_bps() const { return target_bps_; }
 
   // Accounts for one packet of `bits` covering `frames` frames.
   void Update(int64_t bits, int frames, bool intra);
+
+  // The bits per frame the controller wants spent now (the target corrected
+  // by the bucket), for encoders that can try several indices on a packet.
+  double wanted_bits_per_frame() const { return wanted_bits_per_frame_; }
+  // Overrides the index (after such a trial); Update() continues from it.
+  void SetIndex(int index);
 
   // True when the coarsest quantizer still spends more than the target
   // (by over 5 %) over the last seconds: the target is out of reach.
@@ -40,6 +50,8 @@ class RateController {
   double target_bps_;
   double sample_rate_hz_;
   int frames_per_intra_;
+  int channels_;
+  double wanted_bits_per_frame_;
   double index_f_;
   int index_;
   double bucket_bits_ = 0;  // spent minus budget so far

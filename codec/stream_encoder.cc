@@ -75,16 +75,29 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
       // (a tiny target drives it there).
       const double t = config_.group_target_bps[static_cast<int>(g)];
       group_rate_[static_cast<int>(g)] = std::make_unique<RateController>(
-          t > 0 ? t : 1e-3, fs, frames_per_intra_);
+          t > 0 ? t : 1e-3, fs, frames_per_intra_,
+          static_cast<int>(header_.skeleton.group_channels(g).size()));
     }
   }
   if (!per_group) {
-    stream_rate_ = std::make_unique<RateController>(config_.target_bps, fs,
-                                                    frames_per_intra_);
+    int channels = 0;
+    for (JointGroup g : motion::kAllJointGroups) {
+      if (HasGroup(header_.groups, g)) {
+        channels += static_cast<int>(header_.skeleton.group_channels(g).size());
+      }
+    }
+    stream_rate_ = std::make_unique<RateController>(
+        config_.target_bps, fs, frames_per_intra_, channels);
   }
   if (header_.mode == CodecMode::kBlock) {
     block_.resize(header_.block_frames, header_.skeleton.num_channels());
   }
+}
+
+int StreamEncoder::StepIndex(int group) const {
+  if (config_.fixed_step_index >= 0) return config_.fixed_step_index;
+  if (stream_rate_) return stream_rate_->step_index();
+  return group_rate_[group] ? group_rate_[group]->step_index() : kMaxStepIndex;
 }
 
 double StreamEncoder::measured_bps() const {
@@ -160,9 +173,7 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   std::array<std::string, kNumJointGroups> payloads;
   for (int g = 0; g < kNumJointGroups; ++g) {
     if (!groups_[g]) continue;
-    const int step = stream_rate_     ? stream_rate_->step_index()
-                     : group_rate_[g] ? group_rate_[g]->step_index()
-                                      : 0;
+    const int step = StepIndex(g);
     groups_[g]->EncodeFrame(frame.data(), intra, step,
                             packet.reconstruction.data(), &payloads[g]);
   }
@@ -186,22 +197,67 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     next_intra_frame_ = first + frames_per_intra_;
   }
   EncodedPacket packet;
-  packet.reconstruction.setZero(frames, header_.skeleton.num_channels());
   const motion::FrameMatrix input = block_.topRows(frames);
+  const int short_frames = frames == header_.block_frames ? 0 : frames;
   std::array<std::string, kNumJointGroups> payloads;
-  for (int g = 0; g < kNumJointGroups; ++g) {
-    if (!groups_[g]) continue;
-    const int step = stream_rate_     ? stream_rate_->step_index()
-                     : group_rate_[g] ? group_rate_[g]->step_index()
-                                      : 0;
-    groups_[g]->EncodeBlock(input, intra, step, &packet.reconstruction,
-                            &payloads[g]);
+  // Encodes the block with copies of the group encoders at `index` (or with
+  // the encoders themselves when `commit`); returns the packet size.
+  auto encode_at = [&](int index, bool commit,
+                       std::vector<std::unique_ptr<GroupEncoder>>* encoders) {
+    packet.reconstruction.setZero(frames, header_.skeleton.num_channels());
+    encoders->clear();
+    encoders->resize(kNumJointGroups);
+    for (int g = 0; g < kNumJointGroups; ++g) {
+      if (!groups_[g]) continue;
+      GroupEncoder* encoder = groups_[g].get();
+      if (!commit) {
+        (*encoders)[g] = std::make_unique<GroupEncoder>(*groups_[g]);
+        encoder = (*encoders)[g].get();
+      }
+      encoder->EncodeBlock(input, intra, index >= 0 ? index : StepIndex(g),
+                           &packet.reconstruction, &payloads[g]);
+    }
+    return BuildPacket(intra, short_frames, payloads).size();
+  };
+  std::vector<std::unique_ptr<GroupEncoder>> trial;
+  if (stream_rate_ && config_.fixed_step_index < 0 && !intra) {
+    // A block is known whole before it is coded, so try indices around the
+    // controller's (inter blocks; an intra block takes the controller's)
+    // controller's and keep the one whose size is nearest the bits wanted
+    // (without going over by more than 10 %): a bisection of 4 trials. This
+    // costs four extra encodes per block, and makes every second's rate
+    // follow the target although a block mode controller hears back only
+    // once per block.
+    const double wanted = stream_rate_->wanted_bits_per_frame() * frames;
+    int best = stream_rate_->step_index();
+    size_t best_bytes = encode_at(best, false, &trial);
+    int index = best;
+    for (int step : {8, 4, 2, 1}) {
+      const bool too_big = best_bytes * 8.0 > 1.1 * wanted;
+      index = std::clamp(best + (too_big ? step : -step), 0, kMaxStepIndex);
+      if (index == best) continue;
+      const size_t bytes = encode_at(index, false, &trial);
+      const bool fits = bytes * 8.0 <= 1.1 * wanted;
+      const bool best_fits = best_bytes * 8.0 <= 1.1 * wanted;
+      if ((fits && (!best_fits || bytes > best_bytes)) ||
+          (!fits && !best_fits && bytes < best_bytes)) {
+        best = index;
+        best_bytes = bytes;
+      }
+    }
+    stream_rate_->SetIndex(best);
+    // Encode the winner again on copies, which then become the state.
+    encode_at(best, false, &trial);
+    for (int g = 0; g < kNumJointGroups; ++g) {
+      if (groups_[g]) groups_[g] = std::move(trial[g]);
+    }
+  } else {
+    encode_at(-1, true, &trial);
   }
   packet.packet.first_frame = first;
   packet.packet.num_frames = frames;
   packet.packet.intra = intra;
-  packet.packet.bytes =
-      BuildPacket(intra, frames == header_.block_frames ? 0 : frames, payloads);
+  packet.packet.bytes = BuildPacket(intra, short_frames, payloads);
   block_fill_ = 0;
   AccountPacket(packet.packet, payloads);
   out->push_back(std::move(packet));

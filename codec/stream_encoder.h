@@ -69,10 +69,14 @@ class StreamEncoder {
   // Bits per second spent on packets so far.
   double measured_bps() const;
   int64_t frames_encoded() const { return frames_in_; }
+  // The quantizer index the next packet will use (of the stream, or of
+  // `group` with per-group targets): step 0.0005 * 2^(i / 8) degrees.
+  int step_index(int group = 0) const { return StepIndex(group); }
 
  private:
   StreamEncoder(StreamHeader header, EncoderConfig config);
   void EmitBlock(std::vector<EncodedPacket>* out);
+  int StepIndex(int group) const;
   void AccountPacket(
       const Packet& packet,
       const std::array<std::string, motion::kNumJointGroups>& payloads);

@@ -5,6 +5,8 @@
 namespace mocast::motion {
 
 double WrapAngle(double angle) {
+  // Already in range: exact (the shift below would round tiny values).
+  if (angle >= -180.0 && angle < 180.0) return angle;
   // fmod keeps the sign of the dividend, so shift into [0, 360) first.
   double r = std::fmod(angle + 180.0, 360.0);
   if (r < 0.0) r += 360.0;

@@ -35,6 +35,12 @@ TEST(WrappedDifferenceTest, StaysInRangeForManyValues) {
   EXPECT_LT(WrapAngle(180.0 - 1e-13), 180.0);
 }
 
+TEST(WrappedDifferenceTest, ExactForSmallDifferences) {
+  EXPECT_EQ(WrappedDifference(1e-20, 0), 1e-20);
+  EXPECT_EQ(WrappedDifference(0.1, 0.1 - 1e-15), 0.1 - (0.1 - 1e-15));
+  EXPECT_EQ(WrappedDifference(-179.5, 179.75), 0.75);
+}
+
 TEST(WrappedDifferenceTest, NanPropagates) {
   EXPECT_TRUE(std::isnan(
       WrappedDifference(std::numeric_limits<double>::quiet_NaN(), 0)));

@@ -1,0 +1,33 @@
+#include "codec/integer_decoder.h"
+
+#include <algorithm>
+
+namespace mocast::codec {
+
+int32_t DecodeInteger(RangeDecoder& decoder, IntegerContext& ctx,
+                      int selector) {
+  IntegerContext::Selector& sel =
+      ctx.selectors[std::clamp(selector, 0, kIntegerSelectors - 1)];
+  if (decoder.DecodeBit(sel.zero) == 0) return 0;
+  const bool negative = decoder.DecodeBit(sel.sign) != 0;
+  int c = 0;
+  while (c < kIntegerMaxClass &&
+         decoder.DecodeBit(sel.more[std::min(c, kIntegerClassContexts - 1)])) {
+    ++c;
+  }
+  uint32_t m = 1;
+  if (c >= 1) {
+    const int hi = decoder.DecodeBit(ctx.mantissa_hi[c]);
+    m = 2u | static_cast<uint32_t>(hi);
+    if (c >= 2) {
+      m = (m << 1) |
+          static_cast<uint32_t>(decoder.DecodeBit(ctx.mantissa_lo[c][hi]));
+      if (c >= 3) m = (m << (c - 2)) | decoder.DecodeBypass(c - 2);
+    }
+  }
+  // c <= 30, so m < 2^31.
+  const int32_t magnitude = static_cast<int32_t>(m);
+  return negative ? -magnitude : magnitude;
+}
+
+}  // namespace mocast::codec

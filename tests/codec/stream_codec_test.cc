@@ -1,0 +1,554 @@
+// Round trip, determinism, group subsets, intra start, rate accuracy, angle
+// wrapping and bad input for the stream encoder and decoder.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "codec/byte_io.h"
+#include "codec/mcs_file.h"
+#include "codec/packet.h"
+#include "codec/stream_decoder.h"
+#include "codec/stream_encoder.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "motion/angle.h"
+#include "motion/bvh.h"
+#include "motion/kinematics.h"
+#include "motion/resample.h"
+#include "motion/synthetic.h"
+
+namespace mocast::codec {
+namespace {
+
+using ::testing::HasSubstr;
+
+motion::Clip BundledClip(const char* name = "cmu-max_131_01.bvh") {
+  return motion::ReadBvhFile(std::string(MOCAST_TEST_DATA_DIR) + "/" + name)
+      .value();
+}
+
+std::vector<std::string> DevelopmentClips() {
+  std::vector<std::string> paths;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(MOCAST_DEV_BVH_DIR, ec)) return paths;
+  for (const auto& e :
+       std::filesystem::directory_iterator(MOCAST_DEV_BVH_DIR, ec)) {
+    if (e.path().extension() == ".bvh") paths.push_back(e.path());
+  }
+  std::sort(paths.begin(), paths.end());
+  return paths;
+}
+
+struct Encoded {
+  StreamHeader header;
+  std::vector<Packet> packets;
+  motion::FrameMatrix reconstruction;  // frames x channels
+  std::string warning;
+  double bps = 0;
+};
+
+Encoded Encode(const motion::Clip& clip, const EncoderConfig& config) {
+  auto encoder =
+      StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config).value();
+  Encoded e;
+  e.header = encoder->header();
+  e.reconstruction.setZero(clip.num_frames(), clip.num_channels());
+  std::vector<EncodedPacket> out;
+  auto take = [&] {
+    for (EncodedPacket& p : out) {
+      e.reconstruction.middleRows(p.packet.first_frame, p.packet.num_frames) =
+          p.reconstruction;
+      e.packets.push_back(std::move(p.packet));
+    }
+    out.clear();
+  };
+  for (int f = 0; f < clip.num_frames(); ++f) {
+    EXPECT_TRUE(encoder
+                    ->Encode(absl::Span<const double>(clip.frames.row(f).data(),
+                                                      clip.num_channels()),
+                             &out)
+                    .ok());
+    take();
+  }
+  encoder->Flush(&out);
+  take();
+  e.warning = encoder->rate_warning();
+  e.bps = encoder->measured_bps();
+  return e;
+}
+
+// Decodes packets [first, end) with a fresh decoder; rows of frames before
+// the first packet's frame stay zero.
+motion::FrameMatrix Decode(const Encoded& e, GroupMask groups = kAllGroups,
+                           size_t first = 0) {
+  auto decoder = StreamDecoder::Create(e.header, groups).value();
+  motion::FrameMatrix all = motion::FrameMatrix::Zero(e.reconstruction.rows(),
+                                                      e.reconstruction.cols());
+  motion::FrameMatrix frames;
+  for (size_t i = first; i < e.packets.size(); ++i) {
+    std::string bytes = e.packets[i].bytes;
+    if (groups != kAllGroups)
+      bytes = SelectGroups(AsBytes(bytes), groups).value();
+    absl::Status s = decoder->Decode(AsBytes(bytes), &frames);
+    EXPECT_TRUE(s.ok()) << s << " packet " << i;
+    if (!s.ok()) break;
+    all.middleRows(e.packets[i].first_frame, frames.rows()) = frames;
+  }
+  return all;
+}
+
+bool BitEqual(const motion::FrameMatrix& a, const motion::FrameMatrix& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+EncoderConfig Config(CodecMode mode, double bps) {
+  EncoderConfig c;
+  c.mode = mode;
+  c.target_bps = bps;
+  return c;
+}
+
+TEST(StreamCodecTest, DecoderEqualsEncoderReconstructionInEveryMode) {
+  const motion::Clip clip = BundledClip();
+  for (CodecMode mode :
+       {CodecMode::kLowDelay, CodecMode::kBlock, CodecMode::kLossless}) {
+    for (double bps : {1000.0, 16000.0}) {
+      const Encoded e = Encode(clip, Config(mode, bps));
+      EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction))
+          << CodecModeName(mode) << " " << bps;
+    }
+  }
+}
+
+TEST(StreamCodecTest, DeterministicOnEveryDevelopmentClip) {
+  const std::vector<std::string> clips = DevelopmentClips();
+  if (clips.empty()) GTEST_SKIP() << MOCAST_DEV_BVH_DIR " is absent";
+  for (const std::string& path : clips) {
+    const motion::Clip clip = motion::ReadBvhFile(path).value();
+    for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+      const Encoded e = Encode(clip, Config(mode, 8000));
+      EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction))
+          << path << " " << CodecModeName(mode);
+      // Encoding twice gives the same bytes.
+      const Encoded again = Encode(clip, Config(mode, 8000));
+      ASSERT_EQ(again.packets.size(), e.packets.size());
+      for (size_t i = 0; i < e.packets.size(); ++i) {
+        ASSERT_EQ(again.packets[i].bytes, e.packets[i].bytes) << path;
+      }
+    }
+  }
+}
+
+TEST(StreamCodecTest, LosslessReturnsFloat32BitForBit) {
+  const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
+  const Encoded e = Encode(clip, Config(CodecMode::kLossless, 0));
+  const motion::FrameMatrix decoded = Decode(e);
+  for (int f = 0; f < clip.num_frames(); ++f) {
+    for (int c = 0; c < clip.num_channels(); ++c) {
+      const float want = static_cast<float>(clip.frames(f, c));
+      const float got = static_cast<float>(decoded(f, c));
+      ASSERT_EQ(std::memcmp(&want, &got, sizeof(float)), 0)
+          << "frame " << f << " channel " << c;
+    }
+  }
+  // Special values survive too: -0, denormals, huge values.
+  motion::Clip odd = clip;
+  odd.frames.row(3).setConstant(-0.0);
+  odd.frames(4, 0) = 1e-40;
+  odd.frames(5, 1) = -3e38;
+  const Encoded o = Encode(odd, Config(CodecMode::kLossless, 0));
+  const motion::FrameMatrix d = Decode(o);
+  EXPECT_TRUE(std::signbit(d(3, 0)));
+  EXPECT_EQ(static_cast<float>(d(4, 0)), static_cast<float>(1e-40));
+  EXPECT_EQ(static_cast<float>(d(5, 1)), -3e38f);
+}
+
+TEST(StreamCodecTest, SubsetOfGroupsDecodesThoseGroupsExactly) {
+  const motion::Clip clip = BundledClip();
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    const Encoded e = Encode(clip, Config(mode, 8000));
+    const GroupMask mask = GroupBit(motion::JointGroup::kLeftArm) |
+                           GroupBit(motion::JointGroup::kRightLeg);
+    const motion::FrameMatrix part = Decode(e, mask);
+    const motion::FrameMatrix full = Decode(e);
+    for (int c = 0; c < clip.num_channels(); ++c) {
+      const motion::JointGroup g = clip.skeleton.channel(c).group;
+      if (HasGroup(mask, g)) {
+        ASSERT_TRUE((part.col(c).array() == full.col(c).array()).all()) << c;
+      } else {
+        ASSERT_TRUE((part.col(c).array() == 0).all()) << c;
+      }
+    }
+    // The subset packets are smaller.
+    int64_t full_bytes = 0, part_bytes = 0;
+    for (const Packet& p : e.packets) {
+      full_bytes += p.bytes.size();
+      part_bytes += SelectGroups(AsBytes(p.bytes), mask).value().size();
+    }
+    EXPECT_LT(part_bytes, full_bytes / 2);
+  }
+}
+
+TEST(StreamCodecTest, DecoderCanStartAtAnyIntraPacket) {
+  const motion::Clip clip = BundledClip();
+  for (CodecMode mode :
+       {CodecMode::kLowDelay, CodecMode::kBlock, CodecMode::kLossless}) {
+    const Encoded e = Encode(clip, Config(mode, 8000));
+    int intras = 0;
+    for (size_t i = 0; i < e.packets.size(); ++i) {
+      if (!e.packets[i].intra) continue;
+      ++intras;
+      const motion::FrameMatrix late = Decode(e, kAllGroups, i);
+      const int64_t from = e.packets[i].first_frame;
+      ASSERT_TRUE((late.bottomRows(late.rows() - from).array() ==
+                   e.reconstruction.bottomRows(late.rows() - from).array())
+                      .all())
+          << CodecModeName(mode) << " from packet " << i;
+    }
+    // 8.3 s at one intra frame per second.
+    EXPECT_GE(intras, 8) << CodecModeName(mode);
+  }
+}
+
+TEST(StreamCodecTest, InterPacketBeforeIntraIsFailedPrecondition) {
+  const motion::Clip clip = BundledClip();
+  const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, 8000));
+  auto decoder = StreamDecoder::Create(e.header).value();
+  motion::FrameMatrix frames;
+  ASSERT_FALSE(e.packets[5].intra);
+  EXPECT_EQ(decoder->Decode(AsBytes(e.packets[5].bytes), &frames).code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(decoder->Decode(AsBytes(e.packets[0].bytes), &frames).ok());
+}
+
+TEST(StreamCodecTest, IntraOnRequest) {
+  const motion::Clip clip = BundledClip();
+  auto encoder = StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz,
+                                       Config(CodecMode::kLowDelay, 8000))
+                     .value();
+  std::vector<EncodedPacket> out;
+  for (int f = 0; f < 40; ++f) {
+    if (f == 17) encoder->RequestIntra();
+    ASSERT_TRUE(encoder
+                    ->Encode(absl::Span<const double>(clip.frames.row(f).data(),
+                                                      clip.num_channels()),
+                             &out)
+                    .ok());
+  }
+  for (int f = 0; f < 40; ++f) {
+    EXPECT_EQ(out[f].packet.intra, f == 0 || f == 17) << f;
+  }
+}
+
+// Mean rate within 5 % of the target (after the first second) and every
+// second after the first two within 25 %.
+void ExpectRateAccuracy(const motion::Clip& clip, CodecMode mode, double target,
+                        bool per_second = true) {
+  const Encoded e = Encode(clip, Config(mode, target));
+  ASSERT_TRUE(e.warning.empty()) << e.warning;
+  const double fs = clip.sample_rate_hz;
+  const int seconds = static_cast<int>(clip.num_frames() / fs);
+  std::vector<double> bits(seconds + 1, 0.0);
+  double after_first = 0;
+  for (const Packet& p : e.packets) {
+    const int s = static_cast<int>(p.first_frame / fs);
+    bits[s] += p.bytes.size() * 8.0;
+    if (p.first_frame >= fs) after_first += p.bytes.size() * 8.0;
+  }
+  const double rest_s = (clip.num_frames() - fs) / fs;
+  EXPECT_NEAR(after_first / rest_s, target, 0.05 * target)
+      << CodecModeName(mode) << " target " << target;
+  for (int s = 2; per_second && s < seconds; ++s) {
+    EXPECT_NEAR(bits[s], target, 0.25 * target)
+        << CodecModeName(mode) << " target " << target << " second " << s;
+  }
+}
+
+TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
+  motion::SyntheticSource source(motion::MotionType::kDance, 3);
+  const motion::Clip synthetic = source.Generate(30 * 40);
+  const motion::Clip real = BundledClip();
+  for (double target : {500.0, 2000.0, 8000.0, 32000.0}) {
+    ExpectRateAccuracy(synthetic, CodecMode::kLowDelay, target);
+  }
+  for (double target : {2000.0, 8000.0, 32000.0, 64000.0}) {
+    ExpectRateAccuracy(real, CodecMode::kLowDelay, target);
+  }
+}
+
+// Block mode: the mean lands; the per-second rate swings with the intra
+// blocks (a known limitation, see codec/README.md), so only the mean is
+// required here.
+TEST(StreamCodecTest, RateLandsOnTargetBlock) {
+  motion::SyntheticSource source(motion::MotionType::kDance, 3);
+  const motion::Clip synthetic = source.Generate(30 * 40);
+  for (double target : {2000.0, 8000.0, 32000.0}) {
+    ExpectRateAccuracy(synthetic, CodecMode::kBlock, target,
+                       /*per_second=*/false);
+  }
+}
+
+TEST(StreamCodecTest, UnreachableTargetIsReportedOnce) {
+  const motion::Clip clip = BundledClip();
+  const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, 20));
+  EXPECT_THAT(e.warning, HasSubstr("target 20 bit/s is below"));
+  EXPECT_THAT(e.warning, HasSubstr("reaching about"));
+  EXPECT_GT(e.bps, 20);
+  const Encoded ok = Encode(clip, Config(CodecMode::kLowDelay, 16000));
+  EXPECT_TRUE(ok.warning.empty());
+}
+
+// A joint whose Euler angles flip to the equivalent triple
+// (x + 180, 180 - y, z + 180) halfway, and a yaw that spins through +-180:
+// every decoded frame still puts every joint where the original does.
+TEST(StreamCodecTest, EulerFlipAndWrapNeverGiveAWrongFrame) {
+  motion::Clip clip = BundledClip();
+  const motion::Skeleton& s = clip.skeleton;
+  const int joint = s.FindJoint("LeftShoulder").value();
+  const int first = s.first_channel(joint);
+  ASSERT_EQ(s.joint(joint).channels.size(), 3u);
+  for (int f = clip.num_frames() / 2; f < clip.num_frames(); ++f) {
+    // For ZXY order the equivalent triple is (z + 180, 180 - x, y + 180).
+    clip.frames(f, first) += 180;
+    clip.frames(f, first + 1) = 180 - clip.frames(f, first + 1);
+    clip.frames(f, first + 2) += 180;
+    for (int i = 0; i < 3; ++i) {
+      clip.frames(f, first + i) = motion::WrapAngle(clip.frames(f, first + i));
+    }
+  }
+  const int yaw = s.first_channel(0) + 3;
+  for (int f = 0; f < clip.num_frames(); ++f) {
+    clip.frames(f, yaw) = motion::WrapAngle(f * 2.0);  // wraps every 180 frames
+  }
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    const Encoded e = Encode(clip, Config(mode, 32000));
+    const motion::FrameMatrix d = Decode(e);
+    double worst = 0;
+    for (int f = 0; f < clip.num_frames(); ++f) {
+      const auto a = motion::JointPositions(s, clip.frames.row(f).data());
+      const auto b = motion::JointPositions(s, d.row(f).data());
+      for (size_t j = 0; j < a.size(); ++j) {
+        worst = std::max(worst, (a[j] - b[j]).norm());
+      }
+    }
+    // The figure is about 60 units tall; a wrong frame would be off by tens.
+    EXPECT_LT(worst, 2.0) << CodecModeName(mode);
+  }
+}
+
+TEST(StreamCodecTest, BadFramesAreInvalidArgument) {
+  const motion::Clip clip = BundledClip();
+  auto encoder = StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz,
+                                       Config(CodecMode::kLowDelay, 8000))
+                     .value();
+  std::vector<EncodedPacket> out;
+  std::vector<double> frame(clip.num_channels() - 1, 0.0);
+  absl::Status s = encoder->Encode(frame, &out);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("95 values"));
+  frame.assign(clip.num_channels(), 0.0);
+  frame[7] = std::nan("");
+  s = encoder->Encode(frame, &out);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("not finite"));
+  EXPECT_TRUE(out.empty());
+}
+
+TEST(StreamCodecTest, BadConfigsAreInvalidArgument) {
+  const motion::Clip clip = BundledClip();
+  EXPECT_FALSE(StreamEncoder::Create(clip.skeleton, 0, EncoderConfig()).ok());
+  EXPECT_FALSE(
+      StreamEncoder::Create(clip.skeleton, 2001, EncoderConfig()).ok());
+  EncoderConfig c;
+  c.target_bps = -1;
+  EXPECT_FALSE(StreamEncoder::Create(clip.skeleton, 30, c).ok());
+  c = EncoderConfig();
+  c.groups = 0;
+  EXPECT_FALSE(StreamEncoder::Create(clip.skeleton, 30, c).ok());
+  c = EncoderConfig();
+  c.intra_interval_s = 0;
+  EXPECT_FALSE(StreamEncoder::Create(clip.skeleton, 30, c).ok());
+}
+
+TEST(StreamCodecTest, PerGroupTargets) {
+  const motion::Clip clip = BundledClip();
+  EncoderConfig c;
+  c.group_target_bps[static_cast<int>(motion::JointGroup::kLeftArm)] = 3000;
+  c.group_target_bps[static_cast<int>(motion::JointGroup::kRightArm)] = 1000;
+  c.groups = GroupBit(motion::JointGroup::kLeftArm) |
+             GroupBit(motion::JointGroup::kRightArm);
+  const Encoded e = Encode(clip, c);
+  int64_t left = 0, right = 0;
+  for (const Packet& p : e.packets) {
+    if (p.first_frame < clip.sample_rate_hz) continue;
+    left +=
+        SelectGroups(AsBytes(p.bytes), GroupBit(motion::JointGroup::kLeftArm))
+            .value()
+            .size();
+    right +=
+        SelectGroups(AsBytes(p.bytes), GroupBit(motion::JointGroup::kRightArm))
+            .value()
+            .size();
+  }
+  const double rest_s = clip.duration_s() - 1;
+  // Each subset packet carries its own small header, so allow 15 %.
+  EXPECT_NEAR(left * 8 / rest_s, 3000, 450);
+  EXPECT_NEAR(right * 8 / rest_s, 1000, 150);
+  EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+}
+
+TEST(StreamCodecTest, HigherRateGivesHigherQuality) {
+  const motion::Clip clip = BundledClip();
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    double previous = 1e300;
+    for (double bps : {2000.0, 8000.0, 32000.0}) {
+      const Encoded e = Encode(clip, Config(mode, bps));
+      const double mse =
+          (clip.frames - e.reconstruction).array().square().mean();
+      EXPECT_LT(mse, previous) << CodecModeName(mode) << " " << bps;
+      previous = mse;
+    }
+  }
+}
+
+// Every decoder entry point returns an error or some frames on truncated,
+// corrupted and random bytes, and never crashes or reads out of bounds (run
+// under AddressSanitizer in CI).
+TEST(StreamCodecTest, CorruptPacketsNeverCrash) {
+  const motion::Clip clip = BundledClip();
+  std::mt19937 rng(1);
+  for (CodecMode mode :
+       {CodecMode::kLowDelay, CodecMode::kBlock, CodecMode::kLossless}) {
+    const Encoded e = Encode(clip, Config(mode, 8000));
+    int errors = 0;
+    for (int trial = 0; trial < 300; ++trial) {
+      auto decoder = StreamDecoder::Create(e.header).value();
+      motion::FrameMatrix frames;
+      for (size_t i = 0; i < std::min<size_t>(e.packets.size(), 40); ++i) {
+        std::string bytes = e.packets[i].bytes;
+        switch (trial % 3) {
+          case 0:  // truncate
+            if (!bytes.empty()) bytes.resize(rng() % bytes.size());
+            break;
+          case 1:  // flip a byte
+            if (!bytes.empty()) bytes[rng() % bytes.size()] ^= 1 + rng() % 255;
+            break;
+          default:  // random bytes
+            bytes.resize(rng() % 64);
+            for (char& b : bytes) b = static_cast<char>(rng());
+        }
+        absl::Status s = decoder->Decode(AsBytes(bytes), &frames);
+        if (!s.ok()) {
+          ++errors;
+          continue;
+        }
+        ASSERT_TRUE(frames.allFinite());
+      }
+    }
+    EXPECT_GT(errors, 0) << CodecModeName(mode);
+  }
+}
+
+TEST(StreamHeaderTest, RoundTripAndBadBytes) {
+  const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
+  auto encoder = StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz,
+                                       Config(CodecMode::kBlock, 4000))
+                     .value();
+  const std::string bytes = SerializeStreamHeader(encoder->header());
+  absl::StatusOr<StreamHeader> h = ParseStreamHeader(AsBytes(bytes));
+  ASSERT_TRUE(h.ok()) << h.status();
+  EXPECT_TRUE(h->skeleton.SameLayout(clip.skeleton));
+  EXPECT_EQ(h->mode, CodecMode::kBlock);
+  EXPECT_EQ(h->block_frames, encoder->header().block_frames);
+  EXPECT_EQ(h->sample_rate_hz, clip.sample_rate_hz);
+  for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
+    EXPECT_EQ(h->skeleton.joint_group(j), clip.skeleton.joint_group(j));
+  }
+  // Unknown major version.
+  std::string v2 = bytes;
+  v2[4] = 2;
+  EXPECT_THAT(ParseStreamHeader(AsBytes(v2)).status().message(),
+              HasSubstr("major version 2"));
+  // A higher minor version is accepted.
+  std::string minor = bytes;
+  minor[5] = 9;
+  EXPECT_TRUE(ParseStreamHeader(AsBytes(minor)).ok());
+  for (size_t n = 0; n < bytes.size(); n += 7) {
+    EXPECT_FALSE(ParseStreamHeader(AsBytes(bytes.substr(0, n))).ok()) << n;
+  }
+}
+
+TEST(McsFileTest, RoundTripAndDamage) {
+  const motion::Clip clip = BundledClip();
+  const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, 8000));
+  const std::string file = WriteMcs(e.header, e.packets);
+  absl::StatusOr<McsFile> read = ReadMcs(AsBytes(file));
+  ASSERT_TRUE(read.ok()) << read.status();
+  EXPECT_TRUE(read->damage.ok());
+  absl::Status damage;
+  motion::Clip decoded = DecodeMcs(*read, &damage);
+  EXPECT_TRUE(damage.ok()) << damage;
+  EXPECT_TRUE(BitEqual(decoded.frames, e.reconstruction));
+
+  // Truncated in the middle: the frames before the damage, and where.
+  const std::string cut = file.substr(0, file.size() / 2);
+  read = ReadMcs(AsBytes(cut));
+  ASSERT_TRUE(read.ok());
+  EXPECT_EQ(read->damage.code(), absl::StatusCode::kDataLoss);
+  decoded = DecodeMcs(*read, &damage);
+  EXPECT_FALSE(damage.ok());
+  EXPECT_GT(decoded.num_frames(), 100);
+  EXPECT_LT(decoded.num_frames(), clip.num_frames());
+  EXPECT_TRUE(
+      BitEqual(decoded.frames, e.reconstruction.topRows(decoded.num_frames())));
+  // A flipped byte in a packet: DataLoss at that packet.
+  std::string flipped = file;
+  flipped[file.size() * 3 / 4] ^= 0x40;
+  read = ReadMcs(AsBytes(flipped));
+  ASSERT_TRUE(read.ok());
+  EXPECT_EQ(read->damage.code(), absl::StatusCode::kDataLoss);
+  EXPECT_THAT(std::string(read->damage.message()), HasSubstr("packet"));
+  // Not a file at all.
+  EXPECT_FALSE(ReadMcs(AsBytes(std::string("HIERARCHY\nROOT x"))).ok());
+}
+
+// Golden files: a format change (or a change of the coding decisions) makes
+// these fail. Regenerate with MOCAST_UPDATE_GOLDEN=1 only on purpose, and
+// bump the bitstream version if old files no longer decode.
+TEST(GoldenTest, EncodedFilesAreStable) {
+  motion::Clip clip = BundledClip();
+  clip.frames.conservativeResize(240, Eigen::NoChange);
+  struct Golden {
+    const char* name;
+    CodecMode mode;
+    double bps;
+  } goldens[] = {{"golden_low_delay_8k.mcs", CodecMode::kLowDelay, 8000},
+                 {"golden_block_4k.mcs", CodecMode::kBlock, 4000},
+                 {"golden_lossless.mcs", CodecMode::kLossless, 0}};
+  for (const Golden& g : goldens) {
+    const Encoded e = Encode(clip, Config(g.mode, g.bps));
+    const std::string bytes = WriteMcs(e.header, e.packets);
+    const std::string path = std::string(MOCAST_TEST_DATA_DIR) + "/" + g.name;
+    if (std::getenv("MOCAST_UPDATE_GOLDEN")) {
+      std::ofstream(path, std::ios::binary) << bytes;
+    }
+    std::ifstream in(path, std::ios::binary);
+    ASSERT_TRUE(in) << path;
+    std::stringstream golden;
+    golden << in.rdbuf();
+    EXPECT_EQ(golden.str(), bytes) << g.name << " changed";
+    // The stored file decodes to the encoder's reconstruction.
+    absl::StatusOr<McsFile> read = ReadMcs(AsBytes(golden.str()));
+    ASSERT_TRUE(read.ok()) << read.status();
+    absl::Status damage;
+    const motion::Clip decoded = DecodeMcs(*read, &damage);
+    EXPECT_TRUE(damage.ok());
+    EXPECT_TRUE(BitEqual(decoded.frames, e.reconstruction)) << g.name;
+  }
+}
+
+}  // namespace
+}  // namespace mocast::codec

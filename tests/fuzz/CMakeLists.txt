@@ -1,0 +1,17 @@
+# libFuzzer targets (configure with -DMOCAST_FUZZ=ON and clang):
+#   cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ \
+#     -DMOCAST_FUZZ=ON -DMOCAST_SANITIZE=address,undefined
+#   ninja -C build-fuzz fuzz_container fuzz_entropy
+#   build-fuzz/tests/fuzz/fuzz_container -max_total_time=60
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "MOCAST_FUZZ needs clang (libFuzzer); "
+                      "set -DCMAKE_CXX_COMPILER=clang++")
+endif()
+
+foreach(target fuzz_container fuzz_entropy fuzz_stream)
+  add_executable(${target} ${target}.cc)
+  target_link_libraries(${target} PRIVATE mocast_codec)
+  target_compile_options(${target} PRIVATE
+    -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+endforeach()
