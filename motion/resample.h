@@ -10,9 +10,11 @@
 namespace mocast::motion {
 
 // Output frame k is at time k / rate_hz, for every k with that time within
-// the input's span [0, (N-1) / input rate]. InvalidArgument for a rate that
-// is not positive or an empty clip. Downsampling does not low-pass filter
-// first: human motion has little content above 8 Hz (seed, 5.2.4).
+// the input's span [0, (N-1) / input rate]. Downsampling first low-pass
+// filters each channel (zero-phase windowed sinc at 90 % of the new Nyquist
+// frequency) so that the input's content above it does not alias into the
+// band. Output rotations are wrapped to [-180, 180). InvalidArgument for a
+// rate that is not positive or an empty clip.
 absl::StatusOr<Clip> Resample(const Clip& clip, double rate_hz);
 
 }  // namespace mocast::motion
