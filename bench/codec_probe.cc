@@ -32,6 +32,16 @@ int main(int argc, char** argv) {
     codec::EncoderConfig config;
     config.mode = *mode;
     config.target_bps = std::atof(argv[i]);
+    if (config.target_bps < 128) {
+      config.fixed_step_index = static_cast<int>(config.target_bps);
+      config.target_bps = 1;
+    }
+    if (getenv("MGROUPS")) {
+      std::string error;
+      config.groups = *codec::ParseGroupList(getenv("MGROUPS"), &error);
+    }
+    if (getenv("BLOCK")) config.block_duration_s = std::atof(getenv("BLOCK"));
+    if (getenv("INTRA")) config.intra_interval_s = std::atof(getenv("INTRA"));
     absl::StatusOr<bench::CodecRun> run = bench::RunMocastCodec(*clip, config);
     if (!run.ok()) {
       std::fprintf(stderr, "%s\n", std::string(run.status().message()).c_str());
@@ -42,6 +52,11 @@ int main(int argc, char** argv) {
         "tvpsnr %6.2f %s\n",
         config.target_bps, run->bps, run->bps_after_1s, run->psnr_db,
         run->vpsnr_db, run->translation_vpsnr_db, run->rate_warning.c_str());
+    if (getenv("OUTBVH")) {
+      (void)motion::WriteBvhFile(run->decoded, getenv("OUTBVH"));
+      (void)motion::WriteBvhFile(*clip,
+                                 std::string(getenv("OUTBVH")) + ".orig.bvh");
+    }
   }
   return 0;
 }
