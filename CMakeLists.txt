@@ -35,13 +35,20 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(GTest REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(prometheus-cpp CONFIG REQUIRED)
 
 # Headers are included as "motion/bvh.h", "metrics/error_measures.h", ...
 set(MOCAST_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_subdirectory(motion)
+add_subdirectory(proto)
+add_subdirectory(codec)
 add_subdirectory(metrics)
+add_subdirectory(server)
 add_subdirectory(client)
+add_subdirectory(bench)
 
 enable_testing()
 add_subdirectory(tests)

@@ -14,6 +14,15 @@ namespace mocast::client {
 int& CommandResult();
 
 void AddInfoCommand(CLI::App& app);
+void AddCompareCommand(CLI::App& app);
+void AddExperimentCommand(CLI::App& app);
+void AddAnalyzeCommand(CLI::App& app);
+void AddEncodeCommand(CLI::App& app);
+void AddDecodeCommand(CLI::App& app);
+void AddIngestCommand(CLI::App& app);
+void AddPlayCommand(CLI::App& app);
+void AddMonitorCommand(CLI::App& app);
+void AddStreamsCommand(CLI::App& app);
 
 }  // namespace mocast::client
 

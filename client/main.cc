@@ -8,6 +8,15 @@ int main(int argc, char** argv) {
       "Run `mocast COMMAND --help` for the options of a command."};
   app.require_subcommand(1);
   mocast::client::AddInfoCommand(app);
+  mocast::client::AddCompareCommand(app);
+  mocast::client::AddExperimentCommand(app);
+  mocast::client::AddAnalyzeCommand(app);
+  mocast::client::AddEncodeCommand(app);
+  mocast::client::AddDecodeCommand(app);
+  mocast::client::AddIngestCommand(app);
+  mocast::client::AddPlayCommand(app);
+  mocast::client::AddMonitorCommand(app);
+  mocast::client::AddStreamsCommand(app);
   CLI11_PARSE(app, argc, argv);
   return mocast::client::CommandResult();
 }

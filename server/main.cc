@@ -1,0 +1,50 @@
+// mocastd: the mocast streaming server. Flags: mocastd --help.
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "CLI/CLI.hpp"
+#include "server/mocast_server.h"
+#include "server/server_config.h"
+
+int main(int argc, char** argv) {
+  mocast::server::ServerConfig config;
+  CLI::App app{
+      "mocastd: streams motion capture. Publishers send a skeleton and "
+      "frames; the server encodes every stream per joint group at rate "
+      "tiers, fans the packets out to subscribers and measures their "
+      "quality (PSNR, VPSNR), reported by GetStreamStats, WatchStats and "
+      "the Prometheus endpoint. gRPC health checking and reflection are "
+      "enabled. SIGINT or SIGTERM stops it: subscribers get UNAVAILABLE."};
+  mocast::server::AddServerFlags(&app, &config);
+  CLI11_PARSE(app, argc, argv);
+
+  // Every thread started from here on (gRPC's, the HTTP server's) inherits
+  // the mask, so the signals reach only the sigwait below.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  auto server = mocast::server::MocastServer::Start(config);
+  if (!server.ok()) {
+    std::fprintf(stderr, "mocastd: %s\n",
+                 std::string(server.status().message()).c_str());
+    return 1;
+  }
+  std::printf("mocastd listening on %s\n", (*server)->address().c_str());
+  if (!(*server)->metrics_url().empty()) {
+    std::printf("metrics on %s\n", (*server)->metrics_url().c_str());
+  }
+  std::fflush(stdout);
+
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  std::printf("mocastd: signal %d, shutting down\n", signal_number);
+  std::fflush(stdout);
+  (*server)->Shutdown();
+  return 0;
+}

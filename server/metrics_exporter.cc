@@ -1,0 +1,182 @@
+#include "server/metrics_exporter.h"
+
+#include <cmath>
+#include <exception>
+#include <optional>
+#include <sstream>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "motion/joint_group.h"
+#include "prometheus/client_metric.h"
+#include "prometheus/text_serializer.h"
+
+namespace mocast::server {
+namespace {
+
+using prometheus::ClientMetric;
+using prometheus::MetricFamily;
+using prometheus::MetricType;
+
+MetricFamily Family(const char* name, const char* help, MetricType type) {
+  MetricFamily family;
+  family.name = name;
+  family.help = help;
+  family.type = type;
+  return family;
+}
+
+ClientMetric Labelled(std::vector<ClientMetric::Label> labels) {
+  ClientMetric metric;
+  metric.label = std::move(labels);
+  return metric;
+}
+
+void AddGauge(MetricFamily* family, std::vector<ClientMetric::Label> labels,
+              double value) {
+  ClientMetric metric = Labelled(std::move(labels));
+  metric.gauge.value = value;
+  family->metric.push_back(std::move(metric));
+}
+
+void AddCounter(MetricFamily* family, std::vector<ClientMetric::Label> labels,
+                double value) {
+  ClientMetric metric = Labelled(std::move(labels));
+  metric.counter.value = value;
+  family->metric.push_back(std::move(metric));
+}
+
+void AddQuality(MetricFamily* psnr, MetricFamily* vpsnr,
+                const std::vector<ClientMetric::Label>& tier_labels,
+                const std::string& group, const metrics::Quality& quality) {
+  std::vector<ClientMetric::Label> labels = tier_labels;
+  labels.push_back({"group", group});
+  if (quality.psnr_db.has_value()) AddGauge(psnr, labels, *quality.psnr_db);
+  if (quality.vpsnr_db.has_value()) AddGauge(vpsnr, labels, *quality.vpsnr_db);
+}
+
+}  // namespace
+
+std::string TierLabel(double bitrate_bps) {
+  if (bitrate_bps == std::floor(bitrate_bps) && std::abs(bitrate_bps) < 1e15) {
+    return absl::StrFormat("%.0f", bitrate_bps);
+  }
+  return absl::StrFormat("%g", bitrate_bps);
+}
+
+std::vector<MetricFamily> MetricsExporter::Collect() const {
+  MetricFamily streams =
+      Family("mocast_streams", "Live streams.", MetricType::Gauge);
+  MetricFamily ingested =
+      Family("mocast_frames_ingested_total",
+             "Frames taken from the stream's publisher.", MetricType::Counter);
+  MetricFamily subscribers = Family(
+      "mocast_subscribers", "Subscribers of the tier.", MetricType::Gauge);
+  MetricFamily packets =
+      Family("mocast_packets_sent_total",
+             "Packets (or decoded frame batches) written to the tier's "
+             "subscribers.",
+             MetricType::Counter);
+  MetricFamily bytes =
+      Family("mocast_sent_bytes_total",
+             "Bytes of the messages written to the tier's subscribers.",
+             MetricType::Counter);
+  MetricFamily skipped = Family(
+      "mocast_frames_skipped_total",
+      "Frames skipped by the tier's slow subscribers.", MetricType::Counter);
+  MetricFamily target =
+      Family("mocast_tier_target_bytes_per_second",
+             "The tier's target rate (the tier label gives it in bit/s).",
+             MetricType::Gauge);
+  MetricFamily measured =
+      Family("mocast_tier_measured_bytes_per_second",
+             "The rate of the tier's packets over the quality window.",
+             MetricType::Gauge);
+  MetricFamily psnr = Family(
+      "mocast_psnr_decibels",
+      "PSNR of the tier's reconstruction over the quality window, per joint "
+      "group (group=\"all\": the whole skeleton); absent while undefined.",
+      MetricType::Gauge);
+  MetricFamily vpsnr =
+      Family("mocast_vpsnr_decibels",
+             "Visual PSNR (VMSE-based) of the tier's reconstruction over the "
+             "quality window, per joint group; absent while undefined.",
+             MetricType::Gauge);
+  MetricFamily latency =
+      Family("mocast_ingest_to_send_latency_seconds",
+             "Time from a frame batch's arrival to the write of each of its "
+             "packets to a subscriber.",
+             MetricType::Histogram);
+
+  const std::vector<std::shared_ptr<Stream>> live = hub_->Streams();
+  AddGauge(&streams, {}, static_cast<double>(live.size()));
+  for (const std::shared_ptr<Stream>& stream : live) {
+    const StreamStats stats = stream->Stats();
+    const ClientMetric::Label stream_label{"stream", stats.stream};
+    AddCounter(&ingested, {stream_label},
+               static_cast<double>(stats.frames_ingested));
+    for (const TierStats& tier : stats.tiers) {
+      const std::vector<ClientMetric::Label> labels = {
+          stream_label, {"tier", TierLabel(tier.bitrate_bps)}};
+      AddGauge(&subscribers, labels, tier.subscribers);
+      AddCounter(&packets, labels, static_cast<double>(tier.packets_sent));
+      AddCounter(&bytes, labels, static_cast<double>(tier.bytes_sent));
+      AddCounter(&skipped, labels, static_cast<double>(tier.frames_skipped));
+      AddGauge(&target, labels, tier.bitrate_bps / 8);
+      AddGauge(&measured, labels, tier.measured_bitrate_bps / 8);
+      for (const GroupStats& group : tier.groups) {
+        AddQuality(&psnr, &vpsnr, labels,
+                   std::string(motion::JointGroupName(group.group)),
+                   group.quality.window);
+      }
+      AddQuality(&psnr, &vpsnr, labels, "all", tier.all.window);
+    }
+    ClientMetric histogram = Labelled({stream_label});
+    uint64_t cumulative = 0;
+    for (size_t i = 0; i < LatencyHistogram::kBounds.size(); ++i) {
+      cumulative += stats.send_latency.counts[i];
+      histogram.histogram.bucket.push_back(
+          {cumulative, LatencyHistogram::kBounds[i]});
+    }
+    histogram.histogram.sample_count = stats.send_latency.count;
+    histogram.histogram.sample_sum = stats.send_latency.sum_s;
+    latency.metric.push_back(std::move(histogram));
+  }
+
+  std::vector<MetricFamily> families;
+  for (MetricFamily* family :
+       {&streams, &ingested, &subscribers, &packets, &bytes, &skipped, &target,
+        &measured, &psnr, &vpsnr, &latency}) {
+    families.push_back(std::move(*family));
+  }
+  return families;
+}
+
+std::string MetricsExporter::SerializeText() const {
+  std::ostringstream out;
+  prometheus::TextSerializer().Serialize(out, Collect());
+  return out.str();
+}
+
+absl::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(
+    const std::string& address,
+    std::shared_ptr<prometheus::Collectable> collectable) {
+  std::unique_ptr<prometheus::Exposer> exposer;
+  try {
+    exposer = std::make_unique<prometheus::Exposer>(address, 2);
+  } catch (const std::exception& e) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot serve metrics on ", address, ": ", e.what()));
+  }
+  const std::vector<int> ports = exposer->GetListeningPorts();
+  if (ports.empty() || ports.front() <= 0) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot serve metrics on ", address, ": no port bound"));
+  }
+  exposer->RegisterCollectable(collectable, "/metrics");
+  return std::unique_ptr<MetricsEndpoint>(new MetricsEndpoint(
+      std::move(exposer), std::move(collectable), ports.front()));
+}
+
+}  // namespace mocast::server

@@ -1,0 +1,87 @@
+#include "server/mocast_server.h"
+
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "grpcpp/ext/proto_server_reflection_plugin.h"
+#include "grpcpp/health_check_service_interface.h"
+#include "motion/status_macros.h"
+
+namespace mocast::server {
+
+std::string ListenHost(const std::string& address) {
+  const size_t colon = address.rfind(':');
+  return colon == std::string::npos ? address : address.substr(0, colon);
+}
+
+absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
+    const ServerConfig& config) {
+  RETURN_IF_ERROR(ValidateServerConfig(config));
+  std::unique_ptr<MocastServer> server(new MocastServer());
+  server->hub_ = std::make_unique<StreamHub>(config.hub);
+  server->ticker_ = std::make_unique<StatsTicker>();
+  server->service_ = std::make_unique<MotionService>(server->hub_.get(),
+                                                     server->ticker_.get());
+  server->exporter_ = std::make_shared<MetricsExporter>(server->hub_.get());
+
+  if (!config.metrics_listen.empty()) {
+    ASSIGN_OR_RETURN(
+        server->metrics_,
+        MetricsEndpoint::Start(config.metrics_listen, server->exporter_));
+    server->metrics_url_ =
+        absl::StrCat("http://", ListenHost(config.metrics_listen), ":",
+                     server->metrics_->port(), "/metrics");
+  }
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(),
+                           &server->port_);
+  builder.RegisterService(server->service_.get());
+  server->server_ = builder.BuildAndStart();
+  if (server->server_ == nullptr || server->port_ == 0) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot listen on ", config.listen));
+  }
+  server->address_ =
+      absl::StrCat(ListenHost(config.listen), ":", server->port_);
+  if (grpc::HealthCheckServiceInterface* health =
+          server->server_->GetHealthCheckService()) {
+    health->SetServingStatus(true);
+  }
+  server->ticker_->Start();
+  return server;
+}
+
+MocastServer::~MocastServer() { Shutdown(); }
+
+int MocastServer::metrics_port() const {
+  return metrics_ == nullptr ? 0 : metrics_->port();
+}
+
+void MocastServer::Shutdown(absl::Duration grace) {
+  {
+    absl::MutexLock lock(&mu_);
+    if (shut_down_) return;
+    shut_down_ = true;
+  }
+  if (server_ != nullptr) {
+    if (grpc::HealthCheckServiceInterface* health =
+            server_->GetHealthCheckService()) {
+      health->SetServingStatus(false);
+    }
+  }
+  // Subscribers and watchers get UNAVAILABLE first; the publishers' next
+  // batch is refused.
+  if (hub_ != nullptr) hub_->Shutdown();
+  if (ticker_ != nullptr) ticker_->Stop();
+  if (server_ != nullptr) {
+    server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
+    server_->Wait();
+  }
+  metrics_.reset();
+}
+
+}  // namespace mocast::server

@@ -1,0 +1,17 @@
+// Conversion of absl::Status to grpc::Status: the one place where the
+// server's errors cross to the wire. Every RPC handler finishes with
+// ToGrpcStatus(status). A plain function, safe from any thread.
+#ifndef MOCAST_SERVER_STATUS_CONVERT_H_
+#define MOCAST_SERVER_STATUS_CONVERT_H_
+
+#include "absl/status/status.h"
+#include "grpcpp/support/status.h"
+
+namespace mocast::server {
+
+// Same canonical code (the two enums share their values) and message.
+grpc::Status ToGrpcStatus(const absl::Status& status);
+
+}  // namespace mocast::server
+
+#endif  // MOCAST_SERVER_STATUS_CONVERT_H_

@@ -1,0 +1,108 @@
+// Stream: one live published stream: its description (name, skeleton,
+// rate), its rate tiers (the publisher's ladder or the server default, plus
+// tiers created at a subscriber's exact target up to a bound) and the
+// validation of its frames. Ingest() encodes a batch in every tier on the
+// caller's thread and fans the packets out; nothing waits on a subscriber.
+//
+// Thread-safety: Ingest() is called by the publisher, one call at a time;
+// everything else may be called from any thread. Lock order: the Stream's
+// mutex before a Tier's.
+#ifndef MOCAST_SERVER_STREAM_H_
+#define MOCAST_SERVER_STREAM_H_
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "proto/convert.h"
+#include "server/latency_histogram.h"
+#include "server/stream_stats.h"
+#include "server/subscriber.h"
+#include "server/tier.h"
+
+namespace mocast::server {
+
+struct StreamOptions {
+  // The ladder of a publisher that names none, bit/s.
+  std::vector<double> default_tiers_bps = {1000, 4000, 16000};
+  // Most tiers a stream may have, its ladder included.
+  int max_tiers = 4;
+  TierOptions tier;
+};
+
+class Stream {
+ public:
+  // InvalidArgument when the ladder (the publisher's, or the default) has
+  // more than options.max_tiers distinct rates, or from Tier::Create.
+  static absl::StatusOr<std::shared_ptr<Stream>> Create(
+      proto::StreamDescription description, const StreamOptions& options);
+
+  Stream(const Stream&) = delete;
+  Stream& operator=(const Stream&) = delete;
+
+  const std::string& name() const { return description_->name; }
+  const std::shared_ptr<const proto::StreamDescription>& description() const {
+    return description_;
+  }
+  // Groups of the skeleton that have channels.
+  codec::GroupMask groups() const { return groups_; }
+
+  // Validates the sequence numbers (strictly increasing, within the batch
+  // and after the previous batch), then encodes and fans out. InvalidArgument
+  // naming the frame for a sequence that does not increase; once the stream
+  // has ended, the status it ended with (FailedPrecondition if that was OK).
+  // Nothing is ingested on error.
+  absl::Status Ingest(const FrameBatch& batch);
+
+  // Joins `subscriber` to a tier: target 0 takes the highest; a tier at
+  // exactly the target is taken; otherwise a new tier at the target is
+  // created while the stream has fewer than max_tiers; otherwise the highest
+  // tier at most the target (the lowest if none is). InvalidArgument when
+  // none of the requested groups has channels; NotFound once the stream has
+  // ended. OK also when the subscriber's call was already over.
+  absl::Status AddSubscriber(const std::shared_ptr<Subscriber>& subscriber);
+
+  // Ends the stream: every subscriber gets its queued messages, then
+  // `status`. Abort() drops the queued messages. Later calls do nothing.
+  void End(const absl::Status& status);
+  void Abort(const absl::Status& status);
+  bool ended() const;
+  // The status End() or Abort() gave; nullopt while live.
+  std::optional<absl::Status> end_status() const;
+
+  StreamStats Stats() const;
+  // Changes whenever a tier or a subscriber is added or removed.
+  uint64_t version() const { return version_->load(); }
+
+ private:
+  Stream(std::shared_ptr<const proto::StreamDescription> description,
+         const StreamOptions& options);
+
+  absl::StatusOr<std::shared_ptr<Tier>> NewTier(double bitrate_bps)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
+  const std::shared_ptr<const proto::StreamDescription> description_;
+  const StreamOptions options_;
+  const codec::GroupMask groups_;
+  const std::shared_ptr<LatencyHistogram> send_latency_;
+  const std::shared_ptr<std::atomic<uint64_t>> version_;
+  std::atomic<uint64_t> frames_ingested_{0};
+
+  // Used by Ingest() only.
+  std::optional<uint64_t> last_sequence_;
+
+  mutable absl::Mutex mu_;
+  std::vector<std::shared_ptr<Tier>> tiers_ ABSL_GUARDED_BY(mu_);  // ascending
+  std::optional<absl::Status> end_status_ ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace mocast::server
+
+#endif  // MOCAST_SERVER_STREAM_H_

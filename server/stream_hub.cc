@@ -1,0 +1,139 @@
+#include "server/stream_hub.h"
+
+#include <cmath>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+
+namespace mocast::server {
+namespace {
+
+absl::Status ShutDownError() {
+  return absl::UnavailableError("the server is shutting down");
+}
+
+}  // namespace
+
+StreamHub::StreamHub(HubOptions options) : options_(std::move(options)) {}
+
+absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
+    proto::StreamDescription description) {
+  std::vector<std::shared_ptr<Subscriber>> waiters;
+  std::shared_ptr<Stream> stream;
+  {
+    absl::MutexLock lock(&mu_);
+    if (shut_down_) return ShutDownError();
+    if (streams_.count(description.name) > 0) {
+      return absl::AlreadyExistsError(absl::StrCat(
+          "stream \"", description.name, "\" already has a publisher"));
+    }
+    if (static_cast<int>(streams_.size()) >= options_.max_streams) {
+      return absl::ResourceExhaustedError(
+          absl::StrCat("the server already has ", streams_.size(),
+                       " streams, its limit (--max-streams)"));
+    }
+    absl::StatusOr<std::shared_ptr<Stream>> created =
+        Stream::Create(std::move(description), options_.stream);
+    if (!created.ok()) return created.status();
+    stream = *std::move(created);
+    streams_.emplace(stream->name(), stream);
+    auto [first, last] = waiting_.equal_range(stream->name());
+    for (auto it = first; it != last; ++it) waiters.push_back(it->second);
+    waiting_.erase(first, last);
+  }
+  for (const std::shared_ptr<Subscriber>& subscriber : waiters) {
+    if (absl::Status status = stream->AddSubscriber(subscriber); !status.ok()) {
+      subscriber->End(status);
+    }
+  }
+  return stream;
+}
+
+void StreamHub::EndStream(const std::shared_ptr<Stream>& stream,
+                          const absl::Status& status) {
+  {
+    absl::MutexLock lock(&mu_);
+    auto it = streams_.find(stream->name());
+    if (it != streams_.end() && it->second == stream) streams_.erase(it);
+  }
+  stream->End(status);
+}
+
+absl::Status StreamHub::Subscribe(
+    const std::shared_ptr<Subscriber>& subscriber) {
+  const SubscribeOptions& options = subscriber->options();
+  if (!(options.target_bitrate_bps >= 0) ||
+      !std::isfinite(options.target_bitrate_bps)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("target rate ", options.target_bitrate_bps,
+                     " bit/s is not finite and non-negative"));
+  }
+  std::shared_ptr<Stream> stream;
+  {
+    absl::MutexLock lock(&mu_);
+    if (shut_down_) return ShutDownError();
+    auto it = streams_.find(options.stream);
+    if (it != streams_.end()) {
+      stream = it->second;
+    } else if (!options.wait_for_stream) {
+      return absl::NotFoundError(
+          absl::StrCat("no live stream \"", options.stream, "\""));
+    } else if (static_cast<int>(waiting_.size()) >= options_.max_waiting) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "too many subscriptions (", waiting_.size(), ") wait for streams"));
+    } else {
+      const Subscriber* key = subscriber.get();
+      if (subscriber->Attach(nullptr, nullptr,
+                             [this, key] { RemoveWaiter(key); })) {
+        waiting_.emplace(options.stream, subscriber);
+      }
+      return absl::OkStatus();
+    }
+  }
+  return stream->AddSubscriber(subscriber);
+}
+
+void StreamHub::RemoveWaiter(const Subscriber* subscriber) {
+  absl::MutexLock lock(&mu_);
+  for (auto it = waiting_.begin(); it != waiting_.end(); ++it) {
+    if (it->second.get() == subscriber) {
+      waiting_.erase(it);
+      return;
+    }
+  }
+}
+
+std::shared_ptr<Stream> StreamHub::Find(const std::string& name) const {
+  absl::MutexLock lock(&mu_);
+  auto it = streams_.find(name);
+  return it == streams_.end() ? nullptr : it->second;
+}
+
+std::vector<std::shared_ptr<Stream>> StreamHub::Streams() const {
+  absl::MutexLock lock(&mu_);
+  std::vector<std::shared_ptr<Stream>> streams;
+  for (const auto& [name, stream] : streams_) streams.push_back(stream);
+  return streams;
+}
+
+void StreamHub::Shutdown() {
+  std::map<std::string, std::shared_ptr<Stream>> streams;
+  std::multimap<std::string, std::shared_ptr<Subscriber>> waiting;
+  {
+    absl::MutexLock lock(&mu_);
+    shut_down_ = true;
+    streams.swap(streams_);
+    waiting.swap(waiting_);
+  }
+  for (const auto& [name, stream] : streams) stream->Abort(ShutDownError());
+  for (const auto& [name, subscriber] : waiting) {
+    subscriber->Abort(ShutDownError());
+  }
+}
+
+bool StreamHub::shut_down() const {
+  absl::MutexLock lock(&mu_);
+  return shut_down_;
+}
+
+}  // namespace mocast::server

@@ -1,0 +1,85 @@
+// StreamHub: the server's streams by name, and the subscriptions waiting for
+// a stream to appear. A publisher creates its stream (one live publisher per
+// name) and ends it; a subscriber joins a live stream (or waits for it); the
+// hub's Shutdown() ends every subscription with UNAVAILABLE.
+//
+// Plain C++: the gRPC service is a thin adapter over it. Thread-safe. Lock
+// order: the hub's mutex before a Stream's; subscriptions are attached and
+// ended with the hub's mutex released.
+#ifndef MOCAST_SERVER_STREAM_HUB_H_
+#define MOCAST_SERVER_STREAM_HUB_H_
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "proto/convert.h"
+#include "server/stream.h"
+#include "server/subscriber.h"
+
+namespace mocast::server {
+
+struct HubOptions {
+  StreamOptions stream;
+  // Most live streams (bounds the metrics' label sets too).
+  int max_streams = 64;
+  // Most subscriptions waiting for a stream that does not exist yet.
+  int max_waiting = 1024;
+};
+
+class StreamHub {
+ public:
+  explicit StreamHub(HubOptions options);
+
+  StreamHub(const StreamHub&) = delete;
+  StreamHub& operator=(const StreamHub&) = delete;
+
+  const HubOptions& options() const { return options_; }
+
+  // Registers a new stream and attaches the subscriptions waiting for its
+  // name. AlreadyExists if a live stream has the name; ResourceExhausted at
+  // max_streams; Unavailable after Shutdown(); the errors of Stream::Create.
+  absl::StatusOr<std::shared_ptr<Stream>> CreateStream(
+      proto::StreamDescription description);
+
+  // Unregisters `stream` (its name is free again at once) and ends it with
+  // `status` for its subscribers.
+  void EndStream(const std::shared_ptr<Stream>& stream,
+                 const absl::Status& status);
+
+  // Joins the subscription to its stream, or queues it until the stream
+  // appears (options().wait_for_stream). InvalidArgument for a target that
+  // is not finite and non-negative and the errors of Stream::AddSubscriber;
+  // NotFound for an unknown stream; ResourceExhausted when too many wait;
+  // Unavailable after Shutdown().
+  absl::Status Subscribe(const std::shared_ptr<Subscriber>& subscriber);
+
+  // The live stream of that name, or null.
+  std::shared_ptr<Stream> Find(const std::string& name) const;
+  // Every live stream, by name.
+  std::vector<std::shared_ptr<Stream>> Streams() const;
+
+  // Ends every stream and waiting subscription with UNAVAILABLE; later
+  // publishers and subscribers get UNAVAILABLE. Idempotent.
+  void Shutdown();
+  bool shut_down() const;
+
+ private:
+  void RemoveWaiter(const Subscriber* subscriber);
+
+  const HubOptions options_;
+  mutable absl::Mutex mu_;
+  std::map<std::string, std::shared_ptr<Stream>> streams_ ABSL_GUARDED_BY(mu_);
+  std::multimap<std::string, std::shared_ptr<Subscriber>> waiting_
+      ABSL_GUARDED_BY(mu_);
+  bool shut_down_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace mocast::server
+
+#endif  // MOCAST_SERVER_STREAM_HUB_H_

@@ -1,0 +1,44 @@
+// Snapshots of a stream's statistics, as the stream hub reports them to
+// GetStreamStats, WatchStats and the metrics endpoint. Plain values.
+#ifndef MOCAST_SERVER_STREAM_STATS_H_
+#define MOCAST_SERVER_STREAM_STATS_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "metrics/quality_meter.h"
+#include "motion/joint_group.h"
+#include "server/latency_histogram.h"
+
+namespace mocast::server {
+
+struct GroupStats {
+  motion::JointGroup group = motion::JointGroup::kRootTorso;
+  metrics::WindowedQuality quality;
+};
+
+struct TierStats {
+  double bitrate_bps = 0;           // the tier's target
+  double measured_bitrate_bps = 0;  // its packets over the last window
+  int subscribers = 0;
+  uint64_t frames_skipped = 0;  // by slow subscribers, since the start
+  uint64_t packets_sent = 0;    // to subscribers, since the start
+  uint64_t bytes_sent = 0;      // serialized messages, since the start
+  int64_t frames_measured = 0;  // frames the quality meter has seen
+  // The groups the stream has (with channels), in JointGroup order.
+  std::vector<GroupStats> groups;
+  metrics::WindowedQuality all;  // rotation DOFs of the whole skeleton
+};
+
+struct StreamStats {
+  std::string stream;
+  int subscribers = 0;
+  uint64_t frames_ingested = 0;
+  std::vector<TierStats> tiers;  // ascending target rate
+  LatencyHistogram::Snapshot send_latency;
+};
+
+}  // namespace mocast::server
+
+#endif  // MOCAST_SERVER_STREAM_STATS_H_

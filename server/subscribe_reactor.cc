@@ -1,0 +1,48 @@
+#include "server/subscribe_reactor.h"
+
+#include <utility>
+
+#include "server/status_convert.h"
+#include "server/wire_convert.h"
+
+namespace mocast::server {
+
+SubscribeReactor::SubscribeReactor(StreamHub* hub,
+                                   const v1::SubscribeRequest& request) {
+  absl::StatusOr<SubscribeOptions> options = SubscribeOptionsFromProto(request);
+  if (!options.ok()) {
+    Finish(ToGrpcStatus(options.status()));
+    return;
+  }
+  format_ = options->format;
+  subscriber_ = std::make_shared<Subscriber>(*std::move(options), this);
+  if (absl::Status status = hub->Subscribe(subscriber_); !status.ok()) {
+    subscriber_->End(status);
+  }
+}
+
+size_t SubscribeReactor::WriteMessage(const OutboundMessage& message) {
+  MessageToProto(message, format_, &response_);
+  const size_t bytes = response_.ByteSizeLong();
+  StartWrite(&response_);
+  return bytes;
+}
+
+void SubscribeReactor::FinishCall(const absl::Status& status) {
+  Finish(ToGrpcStatus(status));
+}
+
+void SubscribeReactor::OnWriteDone(bool ok) {
+  if (subscriber_ != nullptr) subscriber_->OnWriteDone(ok);
+}
+
+void SubscribeReactor::OnCancel() {
+  if (subscriber_ != nullptr) subscriber_->OnCancel();
+}
+
+void SubscribeReactor::OnDone() {
+  if (subscriber_ != nullptr) subscriber_->OnDone();
+  delete this;
+}
+
+}  // namespace mocast::server

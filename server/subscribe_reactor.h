@@ -1,0 +1,45 @@
+// SubscribeReactor: the state of one Subscribe call: the Subscriber the hub
+// fans packets into, and the one response being written. It is the
+// Subscriber's sink (server/subscriber.h): writes start from the publisher's
+// thread or from OnWriteDone, at most one at a time.
+//
+// Deletes itself in OnDone().
+#ifndef MOCAST_SERVER_SUBSCRIBE_REACTOR_H_
+#define MOCAST_SERVER_SUBSCRIBE_REACTOR_H_
+
+#include <cstddef>
+#include <memory>
+
+#include "absl/status/status.h"
+#include "grpcpp/grpcpp.h"
+#include "mocast/v1/mocast.grpc.pb.h"
+#include "server/delivery.h"
+#include "server/stream_hub.h"
+#include "server/subscriber.h"
+
+namespace mocast::server {
+
+class SubscribeReactor final
+    : public grpc::ServerWriteReactor<v1::SubscribeResponse>,
+      public SubscriberSink {
+ public:
+  // `hub` outlives the call.
+  SubscribeReactor(StreamHub* hub, const v1::SubscribeRequest& request);
+
+  // SubscriberSink.
+  size_t WriteMessage(const OutboundMessage& message) override;
+  void FinishCall(const absl::Status& status) override;
+
+  void OnWriteDone(bool ok) override;
+  void OnCancel() override;
+  void OnDone() override;
+
+ private:
+  std::shared_ptr<Subscriber> subscriber_;  // null if the request was bad
+  DeliveryFormat format_ = DeliveryFormat::kEncoded;
+  v1::SubscribeResponse response_;  // the write in flight
+};
+
+}  // namespace mocast::server
+
+#endif  // MOCAST_SERVER_SUBSCRIBE_REACTOR_H_

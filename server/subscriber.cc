@@ -1,0 +1,139 @@
+#include "server/subscriber.h"
+
+#include <chrono>
+#include <utility>
+
+namespace mocast::server {
+
+Subscriber::Subscriber(SubscribeOptions options, SubscriberSink* sink)
+    : options_(std::move(options)), sink_(sink) {}
+
+bool Subscriber::Attach(std::unique_ptr<SubscriberQueue> queue,
+                        std::shared_ptr<DeliveryCounters> counters,
+                        std::function<void()> leave) {
+  absl::MutexLock lock(&mu_);
+  if (sink_ == nullptr || finish_called_ || final_status_.has_value()) {
+    return false;
+  }
+  if (queue != nullptr) queue_ = std::move(queue);
+  if (counters != nullptr) counters_ = std::move(counters);
+  leave_ = std::move(leave);
+  return true;
+}
+
+SubscriberQueue::PushResult Subscriber::Push(
+    std::shared_ptr<const OutboundPacket> packet) {
+  absl::MutexLock lock(&mu_);
+  if (queue_ == nullptr || final_status_.has_value() || finish_called_) {
+    return {};
+  }
+  SubscriberQueue::PushResult result = queue_->Push(std::move(packet));
+  if (result.frames_skipped > 0 && counters_ != nullptr) {
+    counters_->frames_skipped.fetch_add(
+        static_cast<uint64_t>(result.frames_skipped),
+        std::memory_order_relaxed);
+  }
+  return result;
+}
+
+void Subscriber::Kick() {
+  SubscriberSink* sink = nullptr;
+  std::shared_ptr<DeliveryCounters> counters;
+  OutboundMessage message;
+  absl::Status finish;
+  bool write = false;
+  {
+    absl::MutexLock lock(&mu_);
+    if (writing_ || finish_called_ || sink_ == nullptr) return;
+    if (queue_ != nullptr && !queue_->empty()) {
+      message = queue_->Pop();
+      writing_ = true;
+      write = true;
+      counters = counters_;
+    } else if (final_status_.has_value()) {
+      finish_called_ = true;
+      finish = *final_status_;
+    } else {
+      return;
+    }
+    sink = sink_;
+  }
+  // The sink stays alive: OnDone() cannot come before this write completes
+  // or before this finish.
+  if (!write) {
+    sink->FinishCall(finish);
+    return;
+  }
+  const size_t bytes = sink->WriteMessage(message);
+  if (counters != nullptr && message.kind == OutboundMessage::Kind::kPacket) {
+    counters->packets_sent.fetch_add(1, std::memory_order_relaxed);
+    counters->bytes_sent.fetch_add(bytes, std::memory_order_relaxed);
+    if (counters->send_latency != nullptr) {
+      const std::chrono::duration<double> latency =
+          std::chrono::steady_clock::now() - message.packet->ingested;
+      counters->send_latency->Record(latency.count());
+    }
+  }
+}
+
+void Subscriber::End(const absl::Status& status) {
+  {
+    absl::MutexLock lock(&mu_);
+    if (!final_status_.has_value()) final_status_ = status;
+  }
+  Kick();
+}
+
+void Subscriber::Abort(const absl::Status& status) {
+  {
+    absl::MutexLock lock(&mu_);
+    final_status_ = status;
+    if (queue_ != nullptr) queue_->Clear();
+  }
+  Kick();
+}
+
+void Subscriber::OnWriteDone(bool ok) {
+  if (!ok) {
+    // The call is broken (cancelled or the peer went away): finish it.
+    SubscriberSink* sink = nullptr;
+    absl::Status status;
+    {
+      absl::MutexLock lock(&mu_);
+      writing_ = false;
+      if (queue_ != nullptr) queue_->Clear();
+      if (!final_status_.has_value()) {
+        final_status_ = absl::CancelledError("subscriber went away");
+      }
+      if (finish_called_ || sink_ == nullptr) return;
+      finish_called_ = true;
+      status = *final_status_;
+      sink = sink_;
+    }
+    sink->FinishCall(status);
+    return;
+  }
+  {
+    absl::MutexLock lock(&mu_);
+    writing_ = false;
+  }
+  Kick();
+}
+
+void Subscriber::OnCancel() {
+  Abort(absl::CancelledError("subscription cancelled"));
+}
+
+void Subscriber::OnDone() {
+  std::function<void()> leave;
+  {
+    absl::MutexLock lock(&mu_);
+    sink_ = nullptr;
+    leave = std::move(leave_);
+    leave_ = nullptr;
+    if (queue_ != nullptr) queue_->Clear();
+  }
+  if (leave) leave();
+}
+
+}  // namespace mocast::server

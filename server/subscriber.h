@@ -1,0 +1,111 @@
+// Subscriber: one subscription's state between the stream hub and the RPC
+// that writes it: its request, its bounded queue (server/subscriber_queue.h)
+// and the write state machine that keeps at most one write in flight.
+//
+// The fan-out (the publisher's thread) calls Push() and then Kick() with no
+// lock held; Kick() starts a write if none is in flight. The RPC reports each
+// completed write with OnWriteDone(), which starts the next one. End() ends
+// the subscription after the queued messages, Abort() at once; either way
+// SubscriberSink::FinishCall() is called exactly once, with no write in
+// flight. Calls into the sink are made without any lock held.
+//
+// Thread-safe. The sink must stay alive until OnDone(), after which the
+// Subscriber never calls it again.
+#ifndef MOCAST_SERVER_SUBSCRIBER_H_
+#define MOCAST_SERVER_SUBSCRIBER_H_
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
+#include "codec/codec_config.h"
+#include "server/delivery.h"
+#include "server/latency_histogram.h"
+#include "server/subscriber_queue.h"
+
+namespace mocast::server {
+
+// What a subscription asks for (validated by the service's conversion).
+struct SubscribeOptions {
+  std::string stream;
+  double target_bitrate_bps = 0;  // 0: the highest tier
+  codec::GroupMask groups = codec::kAllGroups;
+  DeliveryFormat format = DeliveryFormat::kEncoded;
+  bool wait_for_stream = false;
+};
+
+// Counters of a tier's deliveries, shared by the tier and its subscribers.
+struct DeliveryCounters {
+  std::atomic<uint64_t> packets_sent{0};
+  std::atomic<uint64_t> bytes_sent{0};
+  std::atomic<uint64_t> frames_skipped{0};
+  std::shared_ptr<LatencyHistogram> send_latency;  // the stream's
+};
+
+// The writing end of a subscription: the service's reactor.
+class SubscriberSink {
+ public:
+  virtual ~SubscriberSink() = default;
+  // Starts writing `message`; returns the bytes it puts on the wire. Called
+  // again only after Subscriber::OnWriteDone.
+  virtual size_t WriteMessage(const OutboundMessage& message) = 0;
+  // Ends the call. Called once, with no write in flight.
+  virtual void FinishCall(const absl::Status& status) = 0;
+};
+
+class Subscriber {
+ public:
+  Subscriber(SubscribeOptions options, SubscriberSink* sink);
+
+  Subscriber(const Subscriber&) = delete;
+  Subscriber& operator=(const Subscriber&) = delete;
+
+  const SubscribeOptions& options() const { return options_; }
+
+  // Called by the hub when the subscription joins a tier (or waits for its
+  // stream: queue and counters null). `leave` is called once, from OnDone(),
+  // to take the subscriber out of wherever it was attached. False if the
+  // call is already over (nothing is attached then).
+  bool Attach(std::unique_ptr<SubscriberQueue> queue,
+              std::shared_ptr<DeliveryCounters> counters,
+              std::function<void()> leave);
+
+  // Fan-out. Push() queues a packet (ignored once ending or before a queue
+  // is attached) and counts the frames it skips.
+  SubscriberQueue::PushResult Push(
+      std::shared_ptr<const OutboundPacket> packet);
+  // Starts a write or the finish if there is one to do and none in flight.
+  void Kick();
+
+  // Ends after the queued messages are written. The first of End/Abort
+  // decides the status, except that Abort drops what is queued.
+  void End(const absl::Status& status);
+  void Abort(const absl::Status& status);
+
+  // The RPC's reactions.
+  void OnWriteDone(bool ok);
+  void OnCancel();
+  void OnDone();
+
+ private:
+  const SubscribeOptions options_;
+  absl::Mutex mu_;
+  SubscriberSink* sink_ ABSL_GUARDED_BY(mu_);  // null after OnDone
+  std::unique_ptr<SubscriberQueue> queue_ ABSL_GUARDED_BY(mu_);
+  std::shared_ptr<DeliveryCounters> counters_ ABSL_GUARDED_BY(mu_);
+  std::function<void()> leave_ ABSL_GUARDED_BY(mu_);
+  std::optional<absl::Status> final_status_ ABSL_GUARDED_BY(mu_);
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool finish_called_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace mocast::server
+
+#endif  // MOCAST_SERVER_SUBSCRIBER_H_

@@ -1,0 +1,255 @@
+#include "server/tier.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
+#include "codec/packet.h"
+#include "motion/status_macros.h"
+
+namespace mocast::server {
+
+absl::StatusOr<std::shared_ptr<Tier>> Tier::Create(
+    std::shared_ptr<const proto::StreamDescription> stream, double bitrate_bps,
+    const TierOptions& options, std::shared_ptr<LatencyHistogram> send_latency,
+    std::shared_ptr<std::atomic<uint64_t>> version) {
+  codec::EncoderConfig config;
+  config.mode = codec::CodecMode::kLowDelay;
+  config.target_bps = bitrate_bps;
+  config.intra_interval_s = options.intra_interval_s;
+  ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
+                   codec::StreamEncoder::Create(
+                       stream->skeleton, stream->sample_rate_hz, config));
+  metrics::QualityMeterOptions meter_options;
+  meter_options.window_s = options.window_s;
+  ASSIGN_OR_RETURN(
+      metrics::QualityMeter meter,
+      metrics::QualityMeter::Create(stream->skeleton, stream->sample_rate_hz,
+                                    meter_options));
+  return std::shared_ptr<Tier>(
+      new Tier(std::move(stream), bitrate_bps, options, std::move(encoder),
+               std::move(meter), std::move(send_latency), std::move(version)));
+}
+
+Tier::Tier(std::shared_ptr<const proto::StreamDescription> stream,
+           double bitrate_bps, const TierOptions& options,
+           std::unique_ptr<codec::StreamEncoder> encoder,
+           metrics::QualityMeter meter,
+           std::shared_ptr<LatencyHistogram> send_latency,
+           std::shared_ptr<std::atomic<uint64_t>> version)
+    : stream_(std::move(stream)),
+      bitrate_bps_(bitrate_bps),
+      header_(encoder->header()),
+      min_intra_gap_frames_(std::max<int64_t>(
+          1, std::llround(options.min_intra_gap_s * stream_->sample_rate_hz))),
+      queue_frames_(std::max<int64_t>(
+          1,
+          std::llround(options.subscriber_queue_s * stream_->sample_rate_hz))),
+      window_frames_(std::max<int64_t>(
+          1, std::llround(options.window_s * stream_->sample_rate_hz))),
+      counters_(std::make_shared<DeliveryCounters>()),
+      version_(std::move(version)),
+      encoder_(std::move(encoder)),
+      last_intra_frame_(std::numeric_limits<int64_t>::min() / 2),
+      meter_(std::move(meter)) {
+  counters_->send_latency = std::move(send_latency);
+}
+
+absl::Status Tier::Encode(const FrameBatch& batch) {
+  batch_first_frame_ = encoder_->frames_encoded();
+  const int channels = static_cast<int>(batch.values.cols());
+  for (int row = 0; row < batch.num_frames(); ++row) {
+    const uint64_t requests = intra_requests_.load(std::memory_order_relaxed);
+    if (requests != intra_requests_served_ &&
+        encoder_->frames_encoded() - last_intra_frame_ >=
+            min_intra_gap_frames_) {
+      encoder_->RequestIntra();
+    }
+    packets_.clear();
+    RETURN_IF_ERROR(encoder_->Encode(
+        absl::MakeConstSpan(batch.values.row(row).data(), channels),
+        &packets_));
+    for (codec::EncodedPacket& packet : packets_) {
+      if (packet.packet.intra) {
+        last_intra_frame_ = packet.packet.first_frame;
+        intra_requests_served_ = requests;
+      }
+      RETURN_IF_ERROR(Deliver(batch, packet));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Tier::Deliver(const FrameBatch& batch,
+                           codec::EncodedPacket& packet) {
+  const int frames = packet.packet.num_frames;
+  const int first_row =
+      static_cast<int>(packet.packet.first_frame - batch_first_frame_);
+  if (first_row < 0 || first_row + frames > batch.num_frames()) {
+    return absl::InternalError(
+        absl::StrCat("packet of frames ", packet.packet.first_frame, "+",
+                     frames, " is not in the current batch"));
+  }
+  const int channels = static_cast<int>(batch.values.cols());
+  std::vector<Member> members;
+  {
+    absl::MutexLock lock(&mu_);
+    for (int k = 0; k < frames; ++k) {
+      RETURN_IF_ERROR(meter_.AddFrame(
+          absl::MakeConstSpan(batch.values.row(first_row + k).data(), channels),
+          absl::MakeConstSpan(packet.reconstruction.row(k).data(), channels)));
+    }
+    window_packets_.emplace_back(frames, packet.packet.bytes.size());
+    window_packet_frames_ += frames;
+    window_bytes_ += packet.packet.bytes.size();
+    while (window_packet_frames_ - window_packets_.front().first >=
+           window_frames_) {
+      window_packet_frames_ -= window_packets_.front().first;
+      window_bytes_ -= window_packets_.front().second;
+      window_packets_.pop_front();
+    }
+    members = members_;
+  }
+  if (members.empty()) return absl::OkStatus();
+
+  const int64_t server_time_us = absl::ToUnixMicros(absl::Now());
+  struct Built {
+    codec::GroupMask groups;
+    DeliveryFormat format;
+    std::shared_ptr<const OutboundPacket> packet;
+  };
+  std::vector<Built> built;
+  for (const Member& member : members) {
+    auto it = std::find_if(built.begin(), built.end(), [&](const Built& b) {
+      return b.groups == member.groups && b.format == member.format;
+    });
+    if (it == built.end()) {
+      auto out = std::make_shared<OutboundPacket>();
+      out->intra = packet.packet.intra;
+      out->server_time_us = server_time_us;
+      out->ingested = batch.received;
+      for (int k = 0; k < frames; ++k) {
+        out->sequences.push_back(batch.sequences[first_row + k]);
+        out->capture_times_us.push_back(batch.capture_times_us[first_row + k]);
+      }
+      if (member.format == DeliveryFormat::kEncoded) {
+        if (member.groups == header_.groups) {
+          out->data = packet.packet.bytes;
+        } else {
+          ASSIGN_OR_RETURN(out->data, codec::SelectGroups(
+                                          absl::MakeConstSpan(
+                                              reinterpret_cast<const uint8_t*>(
+                                                  packet.packet.bytes.data()),
+                                              packet.packet.bytes.size()),
+                                          member.groups));
+        }
+      } else {
+        // The reconstruction is what a decoder of these packets outputs
+        // (codec/stream_encoder.h): no second decode.
+        out->frames = packet.reconstruction;
+        if (member.groups != header_.groups) {
+          for (int c = 0; c < channels; ++c) {
+            if (!codec::HasGroup(member.groups,
+                                 stream_->skeleton.channel(c).group)) {
+              out->frames.col(c).setZero();
+            }
+          }
+        }
+      }
+      built.push_back({member.groups, member.format, std::move(out)});
+      it = built.end() - 1;
+    }
+    if (member.subscriber->Push(it->packet).wants_intra) RequestIntra();
+  }
+  for (const Member& member : members) member.subscriber->Kick();
+  return absl::OkStatus();
+}
+
+bool Tier::AddSubscriber(std::shared_ptr<Subscriber> subscriber,
+                         codec::GroupMask groups, DeliveryFormat format) {
+  groups &= header_.groups;
+  auto start = std::make_shared<SubscriptionStartInfo>();
+  start->stream = stream_;
+  start->tier_bitrate_bps = bitrate_bps_;
+  codec::StreamHeader header = header_;
+  header.groups = groups;
+  start->codec_header = codec::SerializeStreamHeader(header);
+  start->groups = groups;
+  auto queue =
+      std::make_unique<SubscriberQueue>(queue_frames_, std::move(start));
+
+  absl::MutexLock lock(&mu_);
+  std::weak_ptr<Tier> self = weak_from_this();
+  const Subscriber* key = subscriber.get();
+  if (!subscriber->Attach(std::move(queue), counters_, [self, key] {
+        if (std::shared_ptr<Tier> tier = self.lock()) {
+          tier->RemoveSubscriber(key);
+        }
+      })) {
+    return false;
+  }
+  members_.push_back({std::move(subscriber), groups, format});
+  version_->fetch_add(1);
+  RequestIntra();
+  return true;
+}
+
+void Tier::RemoveSubscriber(const Subscriber* subscriber) {
+  absl::MutexLock lock(&mu_);
+  auto it = std::find_if(members_.begin(), members_.end(),
+                         [subscriber](const Member& m) {
+                           return m.subscriber.get() == subscriber;
+                         });
+  if (it == members_.end()) return;
+  members_.erase(it);
+  version_->fetch_add(1);
+}
+
+void Tier::EndSubscribers(const absl::Status& status) {
+  std::vector<Member> members;
+  {
+    absl::MutexLock lock(&mu_);
+    members = members_;
+  }
+  for (const Member& member : members) member.subscriber->End(status);
+}
+
+void Tier::AbortSubscribers(const absl::Status& status) {
+  std::vector<Member> members;
+  {
+    absl::MutexLock lock(&mu_);
+    members = members_;
+  }
+  for (const Member& member : members) member.subscriber->Abort(status);
+}
+
+TierStats Tier::Stats() const {
+  TierStats stats;
+  stats.bitrate_bps = bitrate_bps_;
+  stats.packets_sent = counters_->packets_sent.load(std::memory_order_relaxed);
+  stats.bytes_sent = counters_->bytes_sent.load(std::memory_order_relaxed);
+  stats.frames_skipped =
+      counters_->frames_skipped.load(std::memory_order_relaxed);
+  absl::MutexLock lock(&mu_);
+  const metrics::QualityReport report = meter_.Report();
+  stats.frames_measured = report.frames;
+  stats.measured_bitrate_bps = window_packet_frames_ > 0
+                                   ? window_bytes_ * 8.0 *
+                                         stream_->sample_rate_hz /
+                                         window_packet_frames_
+                                   : 0.0;
+  stats.subscribers = static_cast<int>(members_.size());
+  for (motion::JointGroup g : motion::kAllJointGroups) {
+    if (codec::HasGroup(header_.groups, g)) {
+      stats.groups.push_back({g, report.group(g)});
+    }
+  }
+  stats.all = report.stream;
+  return stats;
+}
+
+}  // namespace mocast::server

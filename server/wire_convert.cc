@@ -1,0 +1,117 @@
+#include "server/wire_convert.h"
+
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "motion/status_macros.h"
+#include "proto/convert.h"
+
+namespace mocast::server {
+
+absl::StatusOr<SubscribeOptions> SubscribeOptionsFromProto(
+    const v1::SubscribeRequest& request) {
+  SubscribeOptions options;
+  options.stream = request.stream();
+  options.target_bitrate_bps = request.target_bitrate_bps();
+  ASSIGN_OR_RETURN(options.groups, proto::GroupMaskFromNames(request.groups()));
+  switch (request.delivery()) {
+    case v1::DELIVERY_UNSPECIFIED:
+    case v1::ENCODED:
+      options.format = DeliveryFormat::kEncoded;
+      break;
+    case v1::DECODED:
+      options.format = DeliveryFormat::kDecoded;
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("unknown delivery ", request.delivery()));
+  }
+  options.wait_for_stream = request.wait_for_stream();
+  return options;
+}
+
+absl::Status FrameBatchFromProto(const v1::FrameBatch& proto, int num_channels,
+                                 FrameBatch* batch) {
+  const int frames = proto.frames_size();
+  batch->values.resize(frames, num_channels);
+  batch->sequences.resize(frames);
+  batch->capture_times_us.resize(frames);
+  batch->received = std::chrono::steady_clock::now();
+  std::vector<double> values;
+  for (int i = 0; i < frames; ++i) {
+    const v1::Frame& frame = proto.frames(i);
+    RETURN_IF_ERROR(proto::FrameValuesFromProto(frame, num_channels, &values));
+    for (int c = 0; c < num_channels; ++c) batch->values(i, c) = values[c];
+    batch->sequences[i] = frame.sequence();
+    batch->capture_times_us[i] = frame.capture_time_us();
+  }
+  return absl::OkStatus();
+}
+
+void MessageToProto(const OutboundMessage& message, DeliveryFormat format,
+                    v1::SubscribeResponse* out) {
+  out->Clear();
+  switch (message.kind) {
+    case OutboundMessage::Kind::kStart: {
+      const SubscriptionStartInfo& info = *message.start;
+      v1::SubscriptionStart* start = out->mutable_start();
+      *start->mutable_header() = proto::StreamHeaderToProto(*info.stream);
+      start->set_tier_bitrate_bps(info.tier_bitrate_bps);
+      start->set_codec_header(info.codec_header);
+      for (const std::string& name : proto::GroupNames(info.groups)) {
+        start->add_groups(name);
+      }
+      start->set_first_sequence(info.first_sequence);
+      return;
+    }
+    case OutboundMessage::Kind::kGap: {
+      v1::Gap* gap = out->mutable_gap();
+      gap->set_frames_skipped(message.gap.frames_skipped);
+      gap->set_resume_sequence(message.gap.resume_sequence);
+      return;
+    }
+    case OutboundMessage::Kind::kPacket:
+      break;
+  }
+  const OutboundPacket& packet = *message.packet;
+  if (format == DeliveryFormat::kEncoded) {
+    v1::Packet* p = out->mutable_packet();
+    p->set_data(packet.data);
+    p->set_first_sequence(packet.first_sequence());
+    p->set_last_sequence(packet.last_sequence());
+    p->set_capture_time_us(packet.capture_times_us.back());
+    p->set_server_time_us(packet.server_time_us);
+    p->set_intra(packet.intra);
+    return;
+  }
+  v1::DecodedFrames* frames = out->mutable_frames();
+  const int channels = static_cast<int>(packet.frames.cols());
+  for (int i = 0; i < packet.num_frames(); ++i) {
+    proto::FrameToProto(
+        absl::MakeConstSpan(packet.frames.row(i).data(), channels),
+        packet.sequences[i], packet.capture_times_us[i], frames->add_frames());
+  }
+  frames->set_server_time_us(packet.server_time_us);
+}
+
+void StatsToProto(const StreamStats& stats, v1::StreamStats* out) {
+  out->Clear();
+  out->set_stream(stats.stream);
+  out->set_subscribers(static_cast<uint32_t>(stats.subscribers));
+  out->set_frames_ingested(stats.frames_ingested);
+  for (const TierStats& tier : stats.tiers) {
+    v1::TierStats* t = out->add_tiers();
+    t->set_bitrate_bps(tier.bitrate_bps);
+    t->set_measured_bitrate_bps(tier.measured_bitrate_bps);
+    t->set_subscribers(static_cast<uint32_t>(tier.subscribers));
+    t->set_frames_skipped(tier.frames_skipped);
+    for (const GroupStats& group : tier.groups) {
+      proto::QualityToProto(motion::JointGroupName(group.group), group.quality,
+                            t->add_groups());
+    }
+    proto::QualityToProto("all", tier.all, t->mutable_all());
+  }
+}
+
+}  // namespace mocast::server

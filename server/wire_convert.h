@@ -1,0 +1,34 @@
+// The service edge's conversion of the hub's own types (server/delivery.h,
+// server/stream_stats.h, server/subscriber.h, server/tier.h) to and from the
+// wire API; the motion, codec and metrics types go through proto/convert.h.
+// Plain functions, safe from any thread.
+#ifndef MOCAST_SERVER_WIRE_CONVERT_H_
+#define MOCAST_SERVER_WIRE_CONVERT_H_
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "mocast/v1/mocast.pb.h"
+#include "server/delivery.h"
+#include "server/stream_stats.h"
+#include "server/subscriber.h"
+#include "server/tier.h"
+
+namespace mocast::server {
+
+// InvalidArgument for an unknown group name or delivery value.
+absl::StatusOr<SubscribeOptions> SubscribeOptionsFromProto(
+    const v1::SubscribeRequest& request);
+
+// The frames of a batch, validated (proto::FrameValuesFromProto), with the
+// time it was received. InvalidArgument naming the frame.
+absl::Status FrameBatchFromProto(const v1::FrameBatch& proto, int num_channels,
+                                 FrameBatch* batch);
+
+void MessageToProto(const OutboundMessage& message, DeliveryFormat format,
+                    v1::SubscribeResponse* out);
+
+void StatsToProto(const StreamStats& stats, v1::StreamStats* out);
+
+}  // namespace mocast::server
+
+#endif  // MOCAST_SERVER_WIRE_CONVERT_H_
