@@ -64,10 +64,15 @@ void DstI(const double* in, double* out, int m, std::vector<double>* basis) {
       }
     }
   }
+  // Trailing zero inputs add nothing: skip them (the decoder's coefficients
+  // are mostly zero past the last significant one). Adding exact zeros would
+  // not change a sum, so the result is the same bit for bit.
+  int used = m;
+  while (used > 0 && in[used - 1] == 0.0) --used;
   for (int k = 0; k < m; ++k) {
     const double* row = basis->data() + static_cast<size_t>(k) * m;
     double acc = 0;
-    for (int n = 0; n < m; ++n) acc += row[n] * in[n];
+    for (int n = 0; n < used; ++n) acc += row[n] * in[n];
     out[k] = acc;
   }
 }

@@ -1004,6 +1004,8 @@ ProcessResult RunMocast(const std::vector<std::string>& args) {
   run.exit_code = WaitExit(Spawn(argv, out, err), std::chrono::seconds(60));
   run.out = ReadFile(out);
   run.err = ReadFile(err);
+  std::remove(out.c_str());
+  std::remove(err.c_str());
   return run;
 }
 
@@ -1023,6 +1025,8 @@ class Background {
       kill(pid_, SIGKILL);
       waitpid(pid_, nullptr, 0);
     }
+    std::remove(out_.c_str());
+    std::remove((out_ + ".err").c_str());
   }
   void Signal(int signal_number) { kill(pid_, signal_number); }
   ProcessResult Wait(std::chrono::seconds timeout) {
@@ -1082,6 +1086,10 @@ class StreamingBinaryTest : public ::testing::Test {
       }
       server_pid_ = -1;
     }
+    if (server_out_ != nullptr) {
+      std::remove(server_out_->c_str());
+      std::remove((*server_out_ + ".err").c_str());
+    }
   }
 
   void SetUp() override {
@@ -1120,6 +1128,10 @@ bool WaitForStream(const std::string& address, const std::string& name) {
 TEST_F(StreamingBinaryTest, IngestAtFullSpeedWhilePlayWritesBvh) {
   const std::string stream = "ingest-play";
   const std::string bvh = TempPath("played.bvh");
+  struct RemoveAtEnd {
+    std::string path;
+    ~RemoveAtEnd() { std::remove(path.c_str()); }
+  } remove_played{bvh};
   Background play({"play", "--server", address(), "--stream", stream, "--wait",
                    "--out", bvh});
   // Let the subscription reach the server before the stream exists (it
@@ -1172,6 +1184,10 @@ TEST_F(StreamingBinaryTest, DecodedPlayWithFrameLimit) {
                      BundledClip()});
   ASSERT_TRUE(WaitForStream(address(), stream)) << ingest.out();
   const std::string bvh = TempPath("decoded.bvh");
+  struct RemoveAtEnd {
+    std::string path;
+    ~RemoveAtEnd() { std::remove(path.c_str()); }
+  } remove_decoded{bvh};
   const ProcessResult played =
       RunMocast({"play", "--server", address(), "--stream", stream, "--decoded",
                  "--rate", "16000", "--frames", "200", "--out", bvh});
