@@ -8,6 +8,7 @@
 #ifndef MOCAST_CODEC_GROUP_CODER_SHARED_H_
 #define MOCAST_CODEC_GROUP_CODER_SHARED_H_
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -74,6 +75,21 @@ void DstI(const double* in, double* out, int m, std::vector<double>* basis);
 // 7+ Hz) of DST-I coefficient k of length m at `sample_rate_hz`: the
 // coefficient is a sinusoid of (k + 1) * fs / (2 (m + 1)) Hz.
 double CoefficientWeight(int k, int m, double sample_rate_hz);
+
+// |level| clamped to the integer coder's escape magnitude, for selectors.
+inline uint32_t LevelMagnitude(int64_t level) {
+  return static_cast<uint32_t>(
+      std::min<int64_t>(level < 0 ? -level : level, kLevelEscape));
+}
+
+// Low-delay mode: the selector of a channel's residual, from its own last
+// level and the level of the channel coded just before it.
+inline int ResidualSelector(uint32_t previous_same_channel,
+                            uint32_t previous_channel) {
+  return std::min(kIntegerSelectors - 1,
+                  std::max(IntegerMagnitudeBucket(previous_same_channel),
+                           IntegerMagnitudeBucket(previous_channel)));
+}
 
 // Block mode: the selector of a coefficient, from the magnitude of the one
 // before it in this block and of the same coefficient in the previous block.

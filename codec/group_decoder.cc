@@ -11,12 +11,6 @@ namespace mocast::codec {
 
 namespace {
 
-int Selector(uint32_t previous_same_channel, uint32_t previous_channel) {
-  return std::min(kIntegerSelectors - 1,
-                  std::max(IntegerMagnitudeBucket(previous_same_channel),
-                           IntegerMagnitudeBucket(previous_channel)));
-}
-
 absl::Status DecodeStep(RangeDecoder& dec, GroupModels& models, bool intra,
                         int* coded_step) {
   if (intra) {
@@ -40,11 +34,6 @@ absl::Status Finish(const RangeDecoder& dec, motion::JointGroup group) {
   if (dec.ok()) return absl::OkStatus();
   return absl::DataLossError(absl::StrCat(
       "group ", motion::JointGroupName(group), ": ", dec.status().message()));
-}
-
-uint32_t Magnitude(int64_t level) {
-  return static_cast<uint32_t>(
-      std::min<int64_t>(level < 0 ? -level : level, kLevelEscape));
 }
 
 // Mirrors EncodeLevel of the group encoder.
@@ -106,11 +95,11 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     for (int i = 0; i < n; ++i) {
       IntegerContext& ctx =
           intra ? models_.intra : ResidualContext(models_, layout_.rotation[i]);
-      const int selector = intra
-                               ? IntegerMagnitudeBucket(previous)
-                               : Selector(history_[i].last_magnitude, previous);
+      const int selector =
+          intra ? IntegerMagnitudeBucket(previous)
+                : ResidualSelector(history_[i].last_magnitude, previous);
       levels_[i] = DecodeLevel(dec, ctx, selector);
-      previous = Magnitude(levels_[i]);
+      previous = LevelMagnitude(levels_[i]);
       if (Absurd(levels_[i], layout_.Step(i, coded_step_))) {
         synchronized_ = false;
         return absl::DataLossError("residual out of range");
@@ -134,7 +123,7 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     }
     recon[c] = r;
     history_[i].Commit(r, rot);
-    history_[i].last_magnitude = Magnitude(levels_[i]);
+    history_[i].last_magnitude = LevelMagnitude(levels_[i]);
   }
   return absl::OkStatus();
 }
@@ -161,8 +150,9 @@ absl::Status GroupDecoder::DecodeLossless(absl::Span<const uint8_t> payload,
   uint32_t previous = 0;
   constexpr int32_t kEscape = int32_t{1} << 30;
   for (int i = 0; i < n; ++i) {
-    const int32_t coded = DecodeInteger(
-        dec, models_.rotation, Selector(history_[i].last_magnitude, previous));
+    const int32_t coded =
+        DecodeInteger(dec, models_.rotation,
+                      ResidualSelector(history_[i].last_magnitude, previous));
     uint32_t o;
     if (coded >= kEscape || coded <= -kEscape) {
       o = dec.DecodeBypass(32);
@@ -225,7 +215,7 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
       if (intra) {
         anchors[i] = DecodeLevel(dec, models_.intra,
                                  IntegerMagnitudeBucket(previous_anchor));
-        previous_anchor = Magnitude(anchors[i]);
+        previous_anchor = LevelMagnitude(anchors[i]);
         if (frames == 1) continue;
       }
       keys[i] = DecodeLevel(dec, models_.key,
@@ -241,13 +231,13 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
       }
       lasts[i] = last;
       previous_last = static_cast<uint32_t>(last);
-      uint32_t previous = Magnitude(keys[i]);
+      uint32_t previous = LevelMagnitude(keys[i]);
       for (int k = 0; k < last; ++k) {
         int64_t& v = coefficients[static_cast<size_t>(i) * m + k];
         v = DecodeLevel(
             dec, models_.coefficients[CoefficientContext(k)],
             CoefficientSelector(previous, history_[i].PreviousCoefficient(k)));
-        previous = Magnitude(v);
+        previous = LevelMagnitude(v);
       }
       if (!dec.ok()) break;
     }
@@ -280,12 +270,12 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     }
     history_[i].r1 = (*recon)(frames - 1, c);
     history_[i].frames = 1;
-    history_[i].last_magnitude = Magnitude(keys[i]);
+    history_[i].last_magnitude = LevelMagnitude(keys[i]);
     history_[i].previous_last = static_cast<uint32_t>(lasts[i]);
     history_[i].previous_block.assign(m, 0);
     for (int k = 0; k < lasts[i]; ++k) {
       history_[i].previous_block[k] =
-          Magnitude(coefficients[static_cast<size_t>(i) * m + k]);
+          LevelMagnitude(coefficients[static_cast<size_t>(i) * m + k]);
     }
   }
   return absl::OkStatus();

@@ -30,11 +30,6 @@ int64_t Quantize(double u, double step, double dead_zone) {
   return u < 0 ? -k : k;
 }
 
-uint32_t Magnitude(int64_t level) {
-  return static_cast<uint32_t>(
-      std::min<int64_t>(level < 0 ? -level : level, kLevelEscape));
-}
-
 // A level with the integer coder; magnitudes of 2^30 and more escape to 40
 // raw bits.
 void EncodeLevel(RangeEncoder& enc, IntegerContext& ctx, int selector,
@@ -47,12 +42,6 @@ void EncodeLevel(RangeEncoder& enc, IntegerContext& ctx, int selector,
     enc.EncodeBypass(static_cast<uint32_t>(biased >> 20), 20);
     enc.EncodeBypass(static_cast<uint32_t>(biased & 0xFFFFF), 20);
   }
-}
-
-int Selector(uint32_t previous_same_channel, uint32_t previous_channel) {
-  return std::min(kIntegerSelectors - 1,
-                  std::max(IntegerMagnitudeBucket(previous_same_channel),
-                           IntegerMagnitudeBucket(previous_channel)));
 }
 
 void EncodeStep(RangeEncoder& enc, GroupModels& models, bool intra,
@@ -119,11 +108,11 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
     for (int i = 0; i < n; ++i) {
       IntegerContext& ctx =
           intra ? models_.intra : ResidualContext(models_, layout_.rotation[i]);
-      const int selector = intra
-                               ? IntegerMagnitudeBucket(previous)
-                               : Selector(history_[i].last_magnitude, previous);
+      const int selector =
+          intra ? IntegerMagnitudeBucket(previous)
+                : ResidualSelector(history_[i].last_magnitude, previous);
       EncodeLevel(enc, ctx, selector, levels_[i]);
-      previous = Magnitude(levels_[i]);
+      previous = LevelMagnitude(levels_[i]);
     }
     enc.Finish();
   }
@@ -138,7 +127,7 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
     recon[c] = r;
     feedback_[i] = rot ? motion::WrappedDifference(r, frame[c]) : r - frame[c];
     history_[i].Commit(r, rot);
-    history_[i].last_magnitude = Magnitude(levels_[i]);
+    history_[i].last_magnitude = LevelMagnitude(levels_[i]);
   }
 }
 
@@ -172,7 +161,8 @@ void GroupEncoder::EncodeLossless(const double* frame, bool intra,
       const int32_t coded =
           static_cast<int32_t>(std::clamp<int64_t>(delta, -kEscape, kEscape));
       EncodeInteger(enc, models_.rotation,
-                    Selector(history_[i].last_magnitude, previous), coded);
+                    ResidualSelector(history_[i].last_magnitude, previous),
+                    coded);
       if (coded == kEscape || coded == -kEscape) {
         enc.EncodeBypass(o, 32);
       }
@@ -277,7 +267,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
       if (intra) {
         EncodeLevel(enc, models_.intra, IntegerMagnitudeBucket(previous_anchor),
                     out.anchor);
-        previous_anchor = Magnitude(out.anchor);
+        previous_anchor = LevelMagnitude(out.anchor);
         if (f == 1) continue;
       }
       EncodeLevel(enc, models_.key,
@@ -287,13 +277,13 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
           CoefficientSelector(previous_last, history_[i].previous_last),
           out.last);
       previous_last = static_cast<uint32_t>(out.last);
-      uint32_t previous = Magnitude(out.key);
+      uint32_t previous = LevelMagnitude(out.key);
       for (int k = 0; k < out.last; ++k) {
         EncodeLevel(
             enc, models_.coefficients[CoefficientContext(k)],
             CoefficientSelector(previous, history_[i].PreviousCoefficient(k)),
             out.coefficients[k]);
-        previous = Magnitude(out.coefficients[k]);
+        previous = LevelMagnitude(out.coefficients[k]);
       }
     }
     enc.Finish();
@@ -318,11 +308,11 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
                             static_cast<int>(recon->cols()));
     history_[i].r1 = (*recon)(f - 1, c);
     history_[i].frames = 1;
-    history_[i].last_magnitude = Magnitude(out.key);
+    history_[i].last_magnitude = LevelMagnitude(out.key);
     history_[i].previous_last = static_cast<uint32_t>(out.last);
     history_[i].previous_block.assign(m, 0);
     for (int k = 0; k < out.last; ++k) {
-      history_[i].previous_block[k] = Magnitude(out.coefficients[k]);
+      history_[i].previous_block[k] = LevelMagnitude(out.coefficients[k]);
     }
   }
 }
