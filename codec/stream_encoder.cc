@@ -100,6 +100,24 @@ int StreamEncoder::StepIndex(int group) const {
   return group_rate_[group] ? group_rate_[group]->step_index() : kMaxStepIndex;
 }
 
+std::string StreamEncoder::rate_warning() const {
+  if (warning_group_ == kStreamWarning) {
+    return absl::StrFormat(
+        "target %.0f bit/s is below what this skeleton needs at the "
+        "coarsest quantizer; reaching about %.0f bit/s",
+        stream_rate_->target_bps(), stream_rate_->measured_bps());
+  }
+  if (warning_group_ >= 0) {
+    const RateController& rate = *group_rate_[warning_group_];
+    return absl::StrFormat(
+        "group %s: target %.0f bit/s is below what it needs at the "
+        "coarsest quantizer; reaching about %.0f bit/s",
+        motion::JointGroupName(static_cast<JointGroup>(warning_group_)),
+        rate.target_bps(), rate.measured_bps());
+  }
+  return "";
+}
+
 double StreamEncoder::measured_bps() const {
   return frames_in_ > 0
              ? total_bytes_ * 8.0 * header_.sample_rate_hz / frames_in_
@@ -114,11 +132,8 @@ void StreamEncoder::AccountPacket(
   if (stream_rate_) {
     stream_rate_->Update(static_cast<int64_t>(packet.bytes.size()) * 8,
                          packet.num_frames, packet.intra);
-    if (stream_rate_->out_of_reach() && rate_warning_.empty()) {
-      rate_warning_ = absl::StrFormat(
-          "target %.0f bit/s is below what this skeleton needs at the "
-          "coarsest quantizer; reaching about %.0f bit/s",
-          stream_rate_->target_bps(), stream_rate_->measured_bps());
+    if (stream_rate_->out_of_reach() && warning_group_ == kNoWarning) {
+      warning_group_ = kStreamWarning;
     }
     return;
   }
@@ -128,13 +143,9 @@ void StreamEncoder::AccountPacket(
     const int64_t bytes = static_cast<int64_t>(payloads[g].size()) +
                           (payloads[g].empty() ? 0 : 1);
     group_rate_[g]->Update(bytes * 8, packet.num_frames, packet.intra);
-    if (group_rate_[g]->out_of_reach() && rate_warning_.empty() &&
+    if (group_rate_[g]->out_of_reach() && warning_group_ == kNoWarning &&
         config_.group_target_bps[g] > 0) {
-      rate_warning_ = absl::StrFormat(
-          "group %s: target %.0f bit/s is below what it needs at the "
-          "coarsest quantizer; reaching about %.0f bit/s",
-          motion::JointGroupName(static_cast<JointGroup>(g)),
-          group_rate_[g]->target_bps(), group_rate_[g]->measured_bps());
+      warning_group_ = g;
     }
   }
 }

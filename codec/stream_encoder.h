@@ -63,9 +63,10 @@ class StreamEncoder {
   // The next packet starts with an intra frame (block mode: the next block).
   void RequestIntra() { intra_requested_ = true; }
 
-  // Set once, when the target lies below what the coarsest quantizer
-  // reaches: says so and gives the rate reached.
-  const std::string& rate_warning() const { return rate_warning_; }
+  // Empty until the target is found to lie below what the coarsest
+  // quantizer reaches (decided once, after two seconds at the coarsest);
+  // from then on it says so and gives the rate reached so far.
+  std::string rate_warning() const;
   // Bits per second spent on packets so far.
   double measured_bps() const;
   int64_t frames_encoded() const { return frames_in_; }
@@ -95,7 +96,9 @@ class StreamEncoder {
   motion::FrameMatrix block_;  // pending frames of the current block
   int block_fill_ = 0;
   int64_t total_bytes_ = 0;
-  std::string rate_warning_;
+  static constexpr int kNoWarning = -2;
+  static constexpr int kStreamWarning = -1;
+  int warning_group_ = kNoWarning;  // the group whose target is out of reach
 };
 
 }  // namespace mocast::codec
