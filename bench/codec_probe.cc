@@ -1,6 +1,10 @@
 // codec_probe: one clip, one mode, a few targets: rate, PSNR, VPSNR. A quick
 // tool for tuning; bench/codec_rd is the benchmark.
 //   codec_probe CLIP.bvh MODE [--resample HZ] TARGET...
+// A TARGET below 128 is a fixed quantizer index instead of a rate.
+// Environment: MGROUPS=a,b (groups to code), INTRA=S (intra interval),
+// BLOCK=S (block duration), OUTBVH=FILE (write the decoded clip and, as
+// FILE.orig.bvh, the input).
 #include <cstdio>
 #include <cstdlib>
 #include <string>
