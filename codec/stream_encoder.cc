@@ -232,13 +232,13 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
   };
   std::vector<std::unique_ptr<GroupEncoder>> trial;
   if (stream_rate_ && config_.fixed_step_index < 0 && !intra) {
-    // A block is known whole before it is coded, so try indices around the
-    // controller's (inter blocks; an intra block takes the controller's)
-    // controller's and keep the one whose size is nearest the bits wanted
-    // (without going over by more than 10 %): a bisection of 4 trials. This
-    // costs four extra encodes per block, and makes every second's rate
-    // follow the target although a block mode controller hears back only
-    // once per block.
+    // A block is known whole before it is coded, so an inter block tries
+    // indices around the controller's and keeps the one whose size is
+    // nearest the bits wanted without going over by more than 10 % (a
+    // bisection of 4 trials); an intra block takes the controller's index.
+    // This costs four extra encodes per inter block, and keeps the rate of
+    // the seconds close to the target although a block-mode controller
+    // hears back only once per block.
     const double wanted = stream_rate_->wanted_bits_per_frame() * frames;
     int best = stream_rate_->step_index();
     size_t best_bytes = encode_at(best, false, &trial);
