@@ -88,8 +88,7 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     RangeDecoder dec(payload);
     if (absl::Status s = DecodeStep(dec, models_, intra, &coded_step_);
         !s.ok()) {
-      synchronized_ = false;
-      return s;
+      return Desynchronize(s);
     }
     uint32_t previous = 0;
     for (int i = 0; i < n; ++i) {
@@ -101,13 +100,11 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
       levels_[i] = DecodeLevel(dec, ctx, selector);
       previous = LevelMagnitude(levels_[i]);
       if (Absurd(levels_[i], layout_.Step(i, coded_step_))) {
-        synchronized_ = false;
-        return absl::DataLossError("residual out of range");
+        return Desynchronize(absl::DataLossError("residual out of range"));
       }
     }
     if (absl::Status s = Finish(dec, layout_.group); !s.ok()) {
-      synchronized_ = false;
-      return s;
+      return Desynchronize(s);
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -118,8 +115,7 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     double r = base + levels_[i] * step;
     if (rot) r = motion::WrapAngle(r);
     if (!std::isfinite(r)) {
-      synchronized_ = false;
-      return absl::DataLossError("decoded value is not finite");
+      return Desynchronize(absl::DataLossError("decoded value is not finite"));
     }
     recon[c] = r;
     history_[i].Commit(r, rot);
@@ -166,14 +162,12 @@ absl::Status GroupDecoder::DecodeLossless(absl::Span<const uint8_t> payload,
     const float v = OrderedToFloat(o);
     if (!std::isfinite(v)) {
       // The encoder takes finite values only.
-      synchronized_ = false;
-      return absl::DataLossError("decoded value is not finite");
+      return Desynchronize(absl::DataLossError("decoded value is not finite"));
     }
     recon[layout_.channels[i]] = static_cast<double>(v);
   }
   if (absl::Status s = Finish(dec, layout_.group); !s.ok()) {
-    synchronized_ = false;
-    return s;
+    return Desynchronize(s);
   }
   return absl::OkStatus();
 }
@@ -207,8 +201,7 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     RangeDecoder dec(payload);
     if (absl::Status s = DecodeStep(dec, models_, intra, &coded_step_);
         !s.ok()) {
-      synchronized_ = false;
-      return s;
+      return Desynchronize(s);
     }
     uint32_t previous_last = 0, previous_anchor = 0;
     for (int i = 0; i < n; ++i) {
@@ -224,10 +217,9 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
           dec, models_.last,
           CoefficientSelector(previous_last, history_[i].previous_last));
       if (last < 0 || last > m) {
-        synchronized_ = false;
-        return absl::DataLossError(
+        return Desynchronize(absl::DataLossError(
             absl::StrCat("group ", motion::JointGroupName(layout_.group),
-                         ": coefficient count ", last, " out of range"));
+                         ": coefficient count ", last, " out of range")));
       }
       lasts[i] = last;
       previous_last = static_cast<uint32_t>(last);
@@ -242,8 +234,7 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
       if (!dec.ok()) break;
     }
     if (absl::Status s = Finish(dec, layout_.group); !s.ok()) {
-      synchronized_ = false;
-      return s;
+      return Desynchronize(s);
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -251,8 +242,7 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, payload.empty() ? 0 : coded_step_);
     if (Absurd(anchors[i], step) || Absurd(keys[i], step * kKeyStepScale)) {
-      synchronized_ = false;
-      return absl::DataLossError("value out of range");
+      return Desynchronize(absl::DataLossError("value out of range"));
     }
     const double anchor = intra ? anchors[i] * step : history_[i].r1;
     const double key = anchor + keys[i] * step * kKeyStepScale;
@@ -265,8 +255,7 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
                             rot, &basis_, &scratch_, recon->data() + c,
                             static_cast<int>(recon->cols()));
     if (!recon->col(c).head(frames).allFinite()) {
-      synchronized_ = false;
-      return absl::DataLossError("decoded value is not finite");
+      return Desynchronize(absl::DataLossError("decoded value is not finite"));
     }
     history_[i].r1 = (*recon)(frames - 1, c);
     history_[i].frames = 1;

@@ -38,6 +38,11 @@ class GroupDecoder {
                            int frames, motion::FrameMatrix* recon);
 
  private:
+  // Marks the decoder as waiting for an intra payload and returns `status`.
+  absl::Status Desynchronize(absl::Status status) {
+    synchronized_ = false;
+    return status;
+  }
   absl::Status DecodeLossless(absl::Span<const uint8_t> payload, bool intra,
                               double* recon);
 

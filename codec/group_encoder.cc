@@ -68,6 +68,7 @@ GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
       feedback_(layout_.size(), 0.0),
       last_original_(layout_.size(), 0.0),
       lossless_prev_(layout_.size(), FloatToOrdered(0.0f)),
+      predictions_(layout_.size(), 0.0),
       levels_(layout_.size(), 0) {}
 
 void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
@@ -89,7 +90,7 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
       const double x = rot ? motion::WrapAngle(frame[c]) : frame[c];
       levels_[i] = Quantize(x, step, 0.0);
     } else {
-      const double p = history_[i].Predict(rot);
+      const double p = predictions_[i] = history_[i].Predict(rot);
       const double d =
           rot ? motion::WrappedDifference(frame[c], p) : frame[c] - p;
       levels_[i] = Quantize(d + kFeedback * feedback_[i], step, kDeadZone);
@@ -121,7 +122,7 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, any ? coded_step_ : 0);
-    const double base = intra ? 0.0 : history_[i].Predict(rot);
+    const double base = intra ? 0.0 : predictions_[i];
     double r = base + levels_[i] * step;
     if (rot) r = motion::WrapAngle(r);
     recon[c] = r;

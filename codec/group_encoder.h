@@ -63,6 +63,7 @@ class GroupEncoder {
   std::vector<uint32_t> lossless_prev_;
   std::vector<uint8_t> bytes_;
   std::vector<double> basis_, scratch_, coefficients_;
+  std::vector<double> predictions_;  // low delay: this frame's predictions
   std::vector<int64_t> levels_;
 };
 
