@@ -1,7 +1,7 @@
 // codec_probe: one clip, one mode, a few targets: rate, PSNR, VPSNR. A quick
 // tool for tuning; bench/codec_rd is the benchmark.
 //   codec_probe CLIP.bvh MODE [--resample HZ] TARGET...
-// A TARGET below 128 is a fixed quantizer index instead of a rate.
+// A TARGET qN is the fixed quantizer index N instead of a rate.
 // Environment: MGROUPS=a,b (groups to code), INTRA=S (intra interval),
 // BLOCK=S (block duration), OUTBVH=FILE (write the decoded clip and, as
 // FILE.orig.bvh, the input).
@@ -35,10 +35,11 @@ int main(int argc, char** argv) {
   for (; i < argc; ++i) {
     codec::EncoderConfig config;
     config.mode = *mode;
-    config.target_bps = std::atof(argv[i]);
-    if (config.target_bps < 128) {
-      config.fixed_step_index = static_cast<int>(config.target_bps);
+    if (argv[i][0] == 'q') {
+      config.fixed_step_index = std::atoi(argv[i] + 1);
       config.target_bps = 1;
+    } else {
+      config.target_bps = std::atof(argv[i]);
     }
     if (getenv("MGROUPS")) {
       std::string error;
@@ -51,11 +52,22 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", std::string(run.status().message()).c_str());
       return 1;
     }
+    // The worst whole second after the first two against the target.
+    double worst = 0;
+    int outside = 0, counted = 0;
+    const size_t whole = static_cast<size_t>(clip->duration_s());
+    for (size_t s = 2; s < whole && s < run->bits_per_second.size(); ++s) {
+      const double d = run->bits_per_second[s] / config.target_bps - 1.0;
+      if (std::abs(d) > std::abs(worst)) worst = d;
+      outside += std::abs(d) > 0.25;
+      ++counted;
+    }
     std::printf(
         "target %8.0f  rate %9.1f  (after 1 s %9.1f)  psnr %6.2f  vpsnr %6.2f  "
-        "tvpsnr %6.2f %s\n",
+        "tvpsnr %6.2f  worst-second %+6.1f%%  outside %d/%d %s\n",
         config.target_bps, run->bps, run->bps_after_1s, run->psnr_db,
-        run->vpsnr_db, run->translation_vpsnr_db, run->rate_warning.c_str());
+        run->vpsnr_db, run->translation_vpsnr_db, 100 * worst, outside, counted,
+        run->rate_warning.c_str());
     if (getenv("OUTBVH")) {
       (void)motion::WriteBvhFile(run->decoded, getenv("OUTBVH"));
       (void)motion::WriteBvhFile(*clip,

@@ -57,9 +57,28 @@ constexpr std::array<double, 3> kLevelsDb = {35, 45, 55};
 constexpr int kSummaryLevel = 1;  // 45 dB
 constexpr double kResampleHz = 30;
 
-enum Codec { kRaw, kP, kD16, kZstd, kLowDelay, kBlock, kNumCodecs };
+// mocast at a target rate (what a stream gets), and at a fixed quantizer
+// ("-cq", constant quality: swept over the step like the baselines).
+enum Codec {
+  kRaw,
+  kP,
+  kD16,
+  kZstd,
+  kLowDelay,
+  kBlock,
+  kLowDelayCq,
+  kBlockCq,
+  kNumCodecs
+};
 constexpr std::array<const char*, kNumCodecs> kCodecNames = {
-    "raw", "P", "D16", "zstd", "mocast-low-delay", "mocast-block"};
+    "raw",
+    "P",
+    "D16",
+    "zstd",
+    "mocast-low-delay",
+    "mocast-block",
+    "mocast-low-delay-cq",
+    "mocast-block-cq"};
 
 using Levels = std::array<std::optional<double>, kLevelsDb.size()>;
 
@@ -84,6 +103,8 @@ struct Result {
   std::array<Curve, kNumCodecs> curves;
   Levels ld_over_p;
   Levels block_over_min_p_d16;
+  Levels ld_cq_over_p;
+  Levels block_cq_over_min_p_d16;
   double seconds = 0;
   absl::Status status;
 };
@@ -159,11 +180,17 @@ absl::StatusOr<RdPoint> RunBaseline(Codec codec, const motion::Clip& clip,
   return ToPoint(run);
 }
 
+// mocast at `target` bit/s, or with `step_degrees` > 0 at the fixed
+// quantizer nearest that step.
 absl::StatusOr<RdPoint> RunMocast(codec::CodecMode mode,
-                                  const motion::Clip& clip, double target) {
+                                  const motion::Clip& clip, double target,
+                                  double step_degrees = 0) {
   codec::EncoderConfig config;
   config.mode = mode;
   config.target_bps = target;
+  if (step_degrees > 0) {
+    config.fixed_step_index = codec::IndexForStep(step_degrees);
+  }
   ASSIGN_OR_RETURN(CodecRun run, RunMocastCodec(clip, config));
   return ToPoint(run);
 }
@@ -193,14 +220,19 @@ absl::Status RunJob(const Job& job, const Grids& grids, Result* result) {
         std::numeric_limits<double>::infinity()}});
   for (auto& level : raw.bps) level = raw.sweep[0].point.bps;
 
-  for (Codec c : {kP, kD16, kZstd, kLowDelay, kBlock}) {
+  for (Codec c : {kP, kD16, kZstd, kLowDelay, kBlock, kLowDelayCq, kBlockCq}) {
     absl::StatusOr<std::vector<SweepPoint>> sweep;
+    const codec::CodecMode mode = c == kLowDelay || c == kLowDelayCq
+                                      ? codec::CodecMode::kLowDelay
+                                      : codec::CodecMode::kBlock;
     if (c == kLowDelay || c == kBlock) {
-      const codec::CodecMode mode = c == kLowDelay ? codec::CodecMode::kLowDelay
-                                                   : codec::CodecMode::kBlock;
       sweep = SweepToBracket(
           grids.targets, grids.target_start, low, high,
           [&](double target) { return RunMocast(mode, clip, target); });
+    } else if (c == kLowDelayCq || c == kBlockCq) {
+      sweep = SweepToBracket(
+          grids.steps, grids.step_start, low, high,
+          [&](double step) { return RunMocast(mode, clip, 0, step); });
     } else {
       sweep = SweepToBracket(
           grids.steps, grids.step_start, low, high, [&](double step) {
@@ -229,6 +261,9 @@ absl::Status RunJob(const Job& job, const Grids& grids, Result* result) {
     if (p && d16) best = std::min(*p, *d16);
     result->block_over_min_p_d16[l] =
         Ratio(result->curves[kBlock].bps[l], best);
+    result->ld_cq_over_p[l] = Ratio(result->curves[kLowDelayCq].bps[l], p);
+    result->block_cq_over_min_p_d16[l] =
+        Ratio(result->curves[kBlockCq].bps[l], best);
   }
   return absl::OkStatus();
 }
@@ -245,6 +280,38 @@ std::string RateLabel(const Result& r) {
   std::snprintf(buf, sizeof(buf), "%.6g Hz%s", r.rate_hz,
                 r.native ? " (native)" : "");
   return buf;
+}
+
+// The four ratios of a clip: mocast (at a target rate, or at a fixed
+// quantizer) over P (low-delay) or over min(P, D16) (block).
+enum class RatioKind { kLowDelay, kBlock, kLowDelayCq, kBlockCq };
+
+const char* RatioName(RatioKind kind) {
+  switch (kind) {
+    case RatioKind::kLowDelay:
+      return "low-delay / P";
+    case RatioKind::kBlock:
+      return "block / min(P, D16)";
+    case RatioKind::kLowDelayCq:
+      return "low-delay-cq / P";
+    case RatioKind::kBlockCq:
+      return "block-cq / min(P, D16)";
+  }
+  return "";
+}
+
+const Levels& RatioLevels(const Result& r, RatioKind kind) {
+  switch (kind) {
+    case RatioKind::kLowDelay:
+      return r.ld_over_p;
+    case RatioKind::kBlock:
+      return r.block_over_min_p_d16;
+    case RatioKind::kLowDelayCq:
+      return r.ld_cq_over_p;
+    case RatioKind::kBlockCq:
+      return r.block_cq_over_min_p_d16;
+  }
+  return r.ld_over_p;
 }
 
 void PrintResult(const Result& r) {
@@ -268,14 +335,14 @@ void PrintResult(const Result& r) {
       std::printf("   %zu\n", curve.sweep.size());
     }
   }
-  std::printf("  %-28s", "low-delay / P");
-  for (const auto& v : r.ld_over_p)
-    std::printf(" %11s", Cell(v, "%.3f").c_str());
-  std::printf("\n  %-28s", "block / min(P, D16)");
-  for (const auto& v : r.block_over_min_p_d16) {
-    std::printf(" %11s", Cell(v, "%.3f").c_str());
+  for (RatioKind kind : {RatioKind::kLowDelay, RatioKind::kBlock,
+                         RatioKind::kLowDelayCq, RatioKind::kBlockCq}) {
+    std::printf("  %-28s", RatioName(kind));
+    for (const auto& v : RatioLevels(r, kind)) {
+      std::printf(" %11s", Cell(v, "%.3f").c_str());
+    }
+    std::printf("\n");
   }
-  std::printf("\n");
 }
 
 struct GeoMean {
@@ -322,18 +389,23 @@ bool InSet(const Result& r, Set set, const std::vector<Result>& all) {
 struct SummaryRow {
   std::string label;
   Set set;
-  bool block;  // block / min(P, D16), else low-delay / P
+  RatioKind kind;
   std::optional<double> target;
 };
 
 std::vector<SummaryRow> SummaryRows() {
+  using K = RatioKind;
   return {
-      {"low-delay / P, 30 Hz", Set::k30Hz, false, 1.0 / 3},
-      {"low-delay / P, native", Set::kNative, false, std::nullopt},
-      {"block / min(P, D16), 30 Hz", Set::k30Hz, true, 1.0 / 3},
-      {"block / min(P, D16), native", Set::kNative, true, 1.0 / 4},
-      {"block / min(P, D16), native > 30 Hz", Set::kNativeAbove30, true,
+      {"low-delay / P, 30 Hz", Set::k30Hz, K::kLowDelay, 1.0 / 3},
+      {"low-delay / P, native", Set::kNative, K::kLowDelay, std::nullopt},
+      {"block / min(P, D16), 30 Hz", Set::k30Hz, K::kBlock, 1.0 / 3},
+      {"block / min(P, D16), native", Set::kNative, K::kBlock, 1.0 / 4},
+      {"block / min(P, D16), native > 30 Hz", Set::kNativeAbove30, K::kBlock,
        1.0 / 4},
+      {"low-delay-cq / P, 30 Hz", Set::k30Hz, K::kLowDelayCq, 1.0 / 3},
+      {"low-delay-cq / P, native", Set::kNative, K::kLowDelayCq, std::nullopt},
+      {"block-cq / min(P, D16), 30 Hz", Set::k30Hz, K::kBlockCq, 1.0 / 3},
+      {"block-cq / min(P, D16), native", Set::kNative, K::kBlockCq, 1.0 / 4},
   };
 }
 
@@ -342,7 +414,7 @@ GeoMean Mean(const std::vector<Result>& results, const SummaryRow& row,
   GeoMean g;
   for (const Result& r : results) {
     if (!r.status.ok() || !InSet(r, row.set, results)) continue;
-    g.Add(row.block ? r.block_over_min_p_d16[level] : r.ld_over_p[level]);
+    g.Add(RatioLevels(r, row.kind)[level]);
   }
   return g;
 }
@@ -427,6 +499,9 @@ nlohmann::json ToJson(const std::vector<Result>& results, bool quick,
       const std::string level = absl::StrCat(kLevelsDb[l]);
       j["low_delay_over_p"][level] = JsonNumber(r.ld_over_p[l]);
       j["block_over_min_p_d16"][level] = JsonNumber(r.block_over_min_p_d16[l]);
+      j["low_delay_cq_over_p"][level] = JsonNumber(r.ld_cq_over_p[l]);
+      j["block_cq_over_min_p_d16"][level] =
+          JsonNumber(r.block_cq_over_min_p_d16[l]);
     }
     out["runs"].push_back(j);
   }

@@ -30,6 +30,12 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
   auto drain = [&]() -> absl::Status {
     for (const codec::EncodedPacket& p : packets) {
       run.bytes += static_cast<int64_t>(p.packet.bytes.size());
+      const size_t second =
+          static_cast<size_t>(p.packet.first_frame / clip.sample_rate_hz);
+      if (run.bits_per_second.size() <= second) {
+        run.bits_per_second.resize(second + 1, 0.0);
+      }
+      run.bits_per_second[second] += p.packet.bytes.size() * 8.0;
       if (p.packet.first_frame >= first_second) {
         bytes_after_1s += static_cast<int64_t>(p.packet.bytes.size());
       }

@@ -21,6 +21,9 @@ struct CodecRun {
   double vpsnr_db = 0;      // stream VPSNR
   double translation_vpsnr_db = 0;
   int64_t bytes = 0;
+  // Packet bits by the second their first frame falls in (the last entry
+  // may be a partial second).
+  std::vector<double> bits_per_second;
   std::string rate_warning;
   motion::Clip decoded;
 };

@@ -104,11 +104,19 @@ void AddEncodeCommand(CLI::App& app) {
       "rate; prints the rate reached (every packet byte) and the stream PSNR "
       "and VPSNR of the reconstruction.");
   static std::string in, out, mode = "low-delay", groups = "all";
-  static double rate = 4000, intra_s = 1.0;
+  static double rate = 4000, intra_s = 1.0, step = 0;
   cmd->add_option("IN", in, "BVH file")->required();
   cmd->add_option("-o,--out", out, ".mcs file to write")->required();
   cmd->add_option("--rate", rate,
                   "Target rate of the whole stream in bit/s (lossy modes)")
+      ->capture_default_str();
+  cmd->add_option("--step", step,
+                  "Constant quality instead of a target rate (lossy modes): "
+                  "the rotation quantizer step in degrees, rounded to the "
+                  "codec's steps of 2^(1/8) (translations: the same step "
+                  "scaled to the skeleton's size); the rate then follows the "
+                  "motion and --rate is ignored. 0: use --rate")
+      ->check(CLI::Range(0.0, 180.0))
       ->capture_default_str();
   cmd->add_option("--mode", mode,
                   "low-delay (one packet per frame, no delay), block "
@@ -138,6 +146,7 @@ void AddEncodeCommand(CLI::App& app) {
     if (!mask) return Fail("encode", absl::InvalidArgumentError(error));
     config.groups = *mask;
     config.target_bps = rate;
+    if (step > 0) config.fixed_step_index = codec::IndexForStep(step);
     config.intra_interval_s = intra_s;
     absl::StatusOr<motion::Clip> clip = motion::ReadBvhFile(in);
     if (!clip.ok()) return Fail("encode", clip.status());
@@ -146,13 +155,17 @@ void AddEncodeCommand(CLI::App& app) {
     if (!s->rate_warning.empty()) {
       std::fprintf(stderr, "mocast encode: %s\n", s->rate_warning.c_str());
     }
+    const std::string setting =
+        step > 0 ? absl::StrFormat("step %.4g degrees",
+                                   codec::StepForIndex(config.fixed_step_index))
+                 : absl::StrFormat("target %.0f bit/s", rate);
     std::printf(
-        "%s: %lld frames, mode %s, target %.0f bit/s\n"
+        "%s: %lld frames, mode %s, %s\n"
         "rate:        %.1f bit/s (%lld packet bytes; file %lld bytes)\n"
         "stream PSNR: %.2f dB   VPSNR: %.2f dB\n"
         "translation: PSNR %.2f dB   VPSNR %.2f dB\n",
-        out.c_str(), static_cast<long long>(s->frames), mode.c_str(), rate,
-        s->bps, static_cast<long long>(s->packet_bytes),
+        out.c_str(), static_cast<long long>(s->frames), mode.c_str(),
+        setting.c_str(), s->bps, static_cast<long long>(s->packet_bytes),
         static_cast<long long>(s->file_bytes), s->psnr_db, s->vpsnr_db,
         s->translation_psnr_db, s->translation_vpsnr_db);
   });

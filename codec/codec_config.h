@@ -56,8 +56,11 @@ struct EncoderConfig {
   // Seconds between intra frames (a decoder can start at any of them); at
   // least one frame.
   double intra_interval_s = 1.0;
-  // If in [0, 127]: a fixed quantizer index (step 0.0005 * 2^(i/8) degrees)
-  // instead of rate control; for experiments and benchmarks.
+  // Constant quality instead of a target rate: if in [0, kMaxStepIndex]
+  // (codec/group_coder_shared.h), every group of every packet uses this
+  // quantizer index, step 180 * 2^((i - 228) / 8) degrees (IndexForStep
+  // maps degrees to it), and the rate follows the motion; target_bps and
+  // group_target_bps are then ignored. -1: rate control.
   int fixed_step_index = -1;
   // Block mode: block length in seconds (frames = max(4, floor(rate * s))).
   double block_duration_s = 0.5;

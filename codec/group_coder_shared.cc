@@ -14,6 +14,14 @@ double StepForIndex(int index) {
   return kCoarsestStepDegrees * std::exp2((index - kMaxStepIndex) / 8.0);
 }
 
+int IndexForStep(double degrees) {
+  if (!(degrees > 0) || !std::isfinite(degrees)) return -1;
+  const double index =
+      kMaxStepIndex + 8.0 * std::log2(degrees / kCoarsestStepDegrees);
+  return static_cast<int>(
+      std::lround(std::clamp(index, 0.0, static_cast<double>(kMaxStepIndex))));
+}
+
 double TranslationUnitsPerDegree(const motion::Skeleton& skeleton) {
   std::vector<double> zeros(skeleton.num_channels(), 0.0);
   const std::vector<Eigen::Vector3d> rest =

@@ -27,6 +27,9 @@ namespace mocast::codec {
 inline constexpr int kMaxStepIndex = 228;
 inline constexpr double kCoarsestStepDegrees = 180.0;
 double StepForIndex(int index);
+// The index whose step is nearest `degrees` (on the log scale), clamped to
+// [0, kMaxStepIndex]; -1 if `degrees` is not a positive finite number.
+int IndexForStep(double degrees);
 
 // Levels of magnitude kLevelEscape or more are coded as an escape followed
 // by the level in 40 raw bits; quantizers clamp levels to kMaxLevel.

@@ -24,6 +24,12 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
     return absl::InvalidArgumentError(
         "intra interval and block duration must be positive");
   }
+  if (config.fixed_step_index < -1 || config.fixed_step_index > kMaxStepIndex) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("quantizer index ", config.fixed_step_index,
+                     " is not in [0, ", kMaxStepIndex, "] (or -1)"));
+  }
+  const bool fixed = config.fixed_step_index >= 0;
   bool per_group = false;
   for (double t : config.group_target_bps) {
     if (!(t >= 0) || !std::isfinite(t)) {
@@ -31,7 +37,7 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
     }
     per_group |= t > 0;
   }
-  if (config.mode != CodecMode::kLossless && !per_group &&
+  if (config.mode != CodecMode::kLossless && !per_group && !fixed &&
       !(config.target_bps > 0 && std::isfinite(config.target_bps))) {
     return absl::InvalidArgumentError(absl::StrCat(
         "target rate ", config.target_bps, " bit/s is not positive"));
@@ -65,8 +71,10 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
   frames_per_intra_ =
       std::max(1, static_cast<int>(std::lround(config_.intra_interval_s * fs)));
   groups_.resize(kNumJointGroups);
+  // A fixed quantizer needs no rate control.
+  const bool fixed = config_.fixed_step_index >= 0;
   bool per_group = false;
-  for (double t : config_.group_target_bps) per_group |= t > 0;
+  for (double t : config_.group_target_bps) per_group |= t > 0 && !fixed;
   for (JointGroup g : motion::kAllJointGroups) {
     if (!HasGroup(header_.groups, g)) continue;
     groups_[static_cast<int>(g)] = std::make_unique<GroupEncoder>(header_, g);
@@ -79,7 +87,7 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
           static_cast<int>(header_.skeleton.group_channels(g).size()));
     }
   }
-  if (!per_group) {
+  if (!per_group && !fixed) {
     int channels = 0;
     for (JointGroup g : motion::kAllJointGroups) {
       if (HasGroup(header_.groups, g)) {

@@ -3,10 +3,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <sstream>
 
 #include "codec/byte_io.h"
+#include "codec/group_coder_shared.h"
 #include "codec/mcs_file.h"
 #include "codec/packet.h"
 #include "codec/stream_decoder.h"
@@ -371,6 +373,49 @@ TEST(StreamCodecTest, BadConfigsAreInvalidArgument) {
   c = EncoderConfig();
   c.intra_interval_s = 0;
   EXPECT_FALSE(StreamEncoder::Create(clip.skeleton, 30, c).ok());
+  for (int index : {-2, kMaxStepIndex + 1}) {
+    c = EncoderConfig();
+    c.fixed_step_index = index;
+    const auto e = StreamEncoder::Create(clip.skeleton, 30, c);
+    EXPECT_EQ(e.status().code(), absl::StatusCode::kInvalidArgument) << index;
+    EXPECT_THAT(e.status().message(), HasSubstr("quantizer index")) << index;
+  }
+}
+
+// Constant quality: a fixed quantizer needs no target, every packet uses it
+// (a finer one spends more and errs less), and nothing warns about a rate.
+TEST(StreamCodecTest, FixedQuantizerNeedsNoTarget) {
+  const motion::Clip clip = BundledClip();
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    double previous_mse = 1e300;
+    int64_t previous_bytes = 0;
+    for (double degrees : {4.0, 1.0, 0.25}) {
+      EncoderConfig c = Config(mode, 0);
+      c.fixed_step_index = IndexForStep(degrees);
+      const Encoded e = Encode(clip, c);
+      EXPECT_TRUE(e.warning.empty()) << e.warning;
+      int64_t bytes = 0;
+      for (const Packet& p : e.packets) bytes += p.bytes.size();
+      const double mse =
+          (clip.frames - e.reconstruction).array().square().mean();
+      EXPECT_LT(mse, previous_mse) << CodecModeName(mode) << " " << degrees;
+      EXPECT_GT(bytes, previous_bytes) << CodecModeName(mode) << " " << degrees;
+      EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+      previous_mse = mse;
+      previous_bytes = bytes;
+    }
+  }
+}
+
+TEST(StreamCodecTest, IndexForStepIsTheNearestStep) {
+  EXPECT_EQ(IndexForStep(180), kMaxStepIndex);
+  EXPECT_EQ(IndexForStep(1000), kMaxStepIndex);
+  EXPECT_EQ(IndexForStep(1), 168);  // 180 * 2^(-60 / 8) = 1.0035
+  EXPECT_NEAR(StepForIndex(IndexForStep(0.37)), 0.37, 0.37 * 0.05);
+  EXPECT_EQ(IndexForStep(1e-30), 0);
+  EXPECT_EQ(IndexForStep(0), -1);
+  EXPECT_EQ(IndexForStep(-1), -1);
+  EXPECT_EQ(IndexForStep(std::numeric_limits<double>::quiet_NaN()), -1);
 }
 
 TEST(StreamCodecTest, PerGroupTargets) {
