@@ -1,5 +1,6 @@
 #include "codec/group_coder_shared.h"
 
+#include <array>
 #include <bit>
 #include <cmath>
 #include <numbers>
@@ -10,8 +11,16 @@
 namespace mocast::codec {
 
 double StepForIndex(int index) {
-  index = std::clamp(index, 0, kMaxStepIndex);
-  return kCoarsestStepDegrees * std::exp2((index - kMaxStepIndex) / 8.0);
+  // A table: the coders ask for a step per channel and frame, and exp2 took
+  // 8 % of their time. The values are the same exp2 results.
+  static const std::array<double, kMaxStepIndex + 1> kSteps = [] {
+    std::array<double, kMaxStepIndex + 1> steps;
+    for (int i = 0; i <= kMaxStepIndex; ++i) {
+      steps[i] = kCoarsestStepDegrees * std::exp2((i - kMaxStepIndex) / 8.0);
+    }
+    return steps;
+  }();
+  return kSteps[std::clamp(index, 0, kMaxStepIndex)];
 }
 
 int IndexForStep(double degrees) {
@@ -61,24 +70,34 @@ void ChannelHistory::Commit(double recon, bool rotation) {
   if (frames < 2) ++frames;
 }
 
-void DstI(const double* in, double* out, int m, std::vector<double>* basis) {
-  if (basis->size() != static_cast<size_t>(m) * m) {
-    basis->resize(static_cast<size_t>(m) * m);
-    const double scale = std::sqrt(2.0 / (m + 1));
-    for (int k = 0; k < m; ++k) {
-      for (int n = 0; n < m; ++n) {
-        (*basis)[k * m + n] =
-            scale * std::sin(std::numbers::pi * (k + 1) * (n + 1) / (m + 1));
-      }
+const double* DstBasis::For(int m) {
+  for (int i = 0; i < 2; ++i) {
+    if (m_[i] == m) return matrix_[i].data();
+  }
+  const int i = next_;
+  next_ = 1 - next_;
+  m_[i] = m;
+  std::vector<double>& basis = matrix_[i];
+  basis.resize(static_cast<size_t>(m) * m);
+  const double scale = std::sqrt(2.0 / (m + 1));
+  for (int k = 0; k < m; ++k) {
+    for (int n = 0; n < m; ++n) {
+      basis[static_cast<size_t>(k) * m + n] =
+          scale * std::sin(std::numbers::pi * (k + 1) * (n + 1) / (m + 1));
     }
   }
+  return basis.data();
+}
+
+void DstI(const double* in, double* out, int m, DstBasis* basis) {
+  const double* matrix = basis->For(m);
   // Trailing zero inputs add nothing: skip them (the decoder's coefficients
   // are mostly zero past the last significant one). Adding exact zeros would
   // not change a sum, so the result is the same bit for bit.
   int used = m;
   while (used > 0 && in[used - 1] == 0.0) --used;
   for (int k = 0; k < m; ++k) {
-    const double* row = basis->data() + static_cast<size_t>(k) * m;
+    const double* row = matrix + static_cast<size_t>(k) * m;
     double acc = 0;
     for (int n = 0; n < used; ++n) acc += row[n] * in[n];
     out[k] = acc;
@@ -124,9 +143,8 @@ GroupLayout::GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
 
 void ReconstructBlockChannel(double anchor, double key, bool intra, int frames,
                              const double* coefficients, int m, bool rotation,
-                             std::vector<double>* basis,
-                             std::vector<double>* scratch, double* out,
-                             int stride) {
+                             DstBasis* basis, std::vector<double>* scratch,
+                             double* out, int stride) {
   // Positions relative to the block: the anchor sits at -1 (inter) or 0
   // (intra), the key at frames - 1; the m = key - anchor - 1 frames between
   // them are the line plus the inverse DST.

@@ -71,8 +71,24 @@ struct ChannelHistory {
 
 // Block mode: orthonormal DST-I of length m (self-inverse):
 // out[k] = sqrt(2 / (m + 1)) sum_n in[n] sin(pi (k + 1) (n + 1) / (m + 1)).
-// `basis` caches the m x m matrix (filled on first use for that m).
-void DstI(const double* in, double* out, int m, std::vector<double>* basis);
+// `basis` caches the m x m matrices.
+class DstBasis;
+void DstI(const double* in, double* out, int m, DstBasis* basis);
+
+// The DST-I matrices of the last two lengths used: a block coder alternates
+// between two (intra blocks have one interior frame fewer than inter
+// blocks), and computing m^2 sines per block took 15 % of block coding.
+class DstBasis {
+ public:
+  // The m x m matrix, row k holding sqrt(2 / (m + 1)) sin(pi (k + 1)
+  // (n + 1) / (m + 1)), n = 0..m-1.
+  const double* For(int m);
+
+ private:
+  std::array<int, 2> m_ = {-1, -1};
+  std::array<std::vector<double>, 2> matrix_;
+  int next_ = 0;  // the slot to fill next
+};
 
 // VMSE band weight (seed eq. 6-15: 0.25, 0.5, 1, 2.25 for 0-1, 1-3, 3-7,
 // 7+ Hz) of DST-I coefficient k of length m at `sample_rate_hz`: the
@@ -168,9 +184,8 @@ inline double CoefficientStepScale(int k, int m, double sample_rate_hz) {
 // out[0], out[stride], ... Rotations are wrapped to [-180, 180).
 void ReconstructBlockChannel(double anchor, double key, bool intra, int frames,
                              const double* coefficients, int m, bool rotation,
-                             std::vector<double>* basis,
-                             std::vector<double>* scratch, double* out,
-                             int stride);
+                             DstBasis* basis, std::vector<double>* scratch,
+                             double* out, int stride);
 
 }  // namespace mocast::codec
 

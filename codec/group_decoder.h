@@ -54,7 +54,8 @@ class GroupDecoder {
   bool synchronized_ = false;
   std::vector<ChannelHistory> history_;
   std::vector<uint32_t> lossless_prev_;
-  std::vector<double> basis_, scratch_, dequantized_;
+  DstBasis basis_;
+  std::vector<double> scratch_, dequantized_;
   std::vector<int64_t> levels_;
 };
 

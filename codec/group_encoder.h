@@ -62,7 +62,8 @@ class GroupEncoder {
   std::vector<double> last_original_;  // block: previous block's last input
   std::vector<uint32_t> lossless_prev_;
   std::vector<uint8_t> bytes_;
-  std::vector<double> basis_, scratch_, coefficients_;
+  DstBasis basis_;
+  std::vector<double> scratch_, coefficients_;
   std::vector<double> predictions_;  // low delay: this frame's predictions
   std::vector<int64_t> levels_;
 };
