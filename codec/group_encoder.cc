@@ -183,6 +183,46 @@ void GroupEncoder::EncodeLossless(const double* frame, bool intra,
   payload->assign(bytes_.begin(), bytes_.end());
 }
 
+void GroupEncoder::PrepareInterBlock(const motion::FrameMatrix& frames) {
+  const int n = layout_.size();
+  const int f = static_cast<int>(frames.rows());
+  // Inter: the anchor is the previous block's last reconstruction, at block
+  // position -1, so span = f and m = f - 1 interior frames.
+  const int m = std::max(f - 1, 0);
+  prepared_.valid = true;
+  prepared_.m = m;
+  prepared_.key_offset.assign(n, 0.0);
+  prepared_.interior.assign(size_t{1} * n * m, 0.0);
+  prepared_.ramp.assign(m, 0.0);
+  scratch_.resize(m);
+  for (int t = 0; t < m; ++t) scratch_[t] = (t + 1.0) / f;
+  if (m > 0) DstI(scratch_.data(), prepared_.ramp.data(), m, &basis_);
+  for (int i = 0; i < n; ++i) {
+    const int c = layout_.channels[i];
+    const bool rot = layout_.rotation[i];
+    const double anchor = history_[i].r1;
+    // The input unwrapped into a continuous curve near the anchor.
+    double previous_x = last_original_[i];
+    double previous_y =
+        rot ? anchor + motion::WrappedDifference(previous_x, anchor)
+            : previous_x;
+    for (int t = 0; t < f; ++t) {
+      const double y = previous_y + (rot ? motion::WrappedDifference(
+                                               frames(t, c), previous_x)
+                                         : frames(t, c) - previous_x);
+      previous_x = frames(t, c);
+      previous_y = y;
+      if (t < m) scratch_[t] = y - anchor;
+    }
+    prepared_.key_offset[i] = previous_y - anchor;
+    if (m > 0) {
+      DstI(scratch_.data(), prepared_.interior.data() + size_t{1} * i * m, m,
+           &basis_);
+    }
+    last_original_[i] = frames(f - 1, c);
+  }
+}
+
 void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
                                int step_index, motion::FrameMatrix* recon,
                                std::string* payload) {
@@ -204,30 +244,44 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     std::vector<int64_t> coefficients;
   };
   std::vector<Coded> coded(n);
+  if (!intra && !(prepared_.valid && prepared_.m == m)) {
+    PrepareInterBlock(frames);
+  }
   std::vector<double> y(f);
   bool any = intra;
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, step_index);
+    const double key_step = step * kKeyStepScale;
     Coded& out = coded[i];
-    // The anchor, and the input unwrapped into a continuous curve near it.
-    double anchor;
-    if (intra) {
-      const double x0 = rot ? motion::WrapAngle(frames(0, c)) : frames(0, c);
-      out.anchor = Quantize(x0, step, 0.0);
-      anchor = out.anchor * step;
-      y[0] = rot ? anchor + motion::WrappedDifference(frames(0, c), anchor)
-                 : frames(0, c);
-    } else {
-      anchor = history_[i].r1;
+    out.coefficients.assign(m, 0);
+    if (!intra) {
+      // Interior residual from the line = DST(interior - anchor) - (key -
+      // anchor) DST(ramp), by linearity.
+      out.key = Quantize(prepared_.key_offset[i], key_step, kBlockDeadZone);
+      const double key_offset = out.key * key_step;
+      any |= out.key != 0;
+      const double* interior = prepared_.interior.data() + size_t{1} * i * m;
+      for (int k = 0; k < m; ++k) {
+        out.coefficients[k] = Quantize(
+            interior[k] - key_offset * prepared_.ramp[k],
+            step * CoefficientStepScale(k, m, sample_rate_hz_), kDeadZone);
+        if (out.coefficients[k] != 0) out.last = k + 1;
+      }
+      any |= out.last != 0;
+      continue;
     }
-    double previous_x = intra ? frames(0, c) : last_original_[i];
-    double previous_y =
-        intra ? y[0]
-              : (rot ? anchor + motion::WrappedDifference(previous_x, anchor)
-                     : previous_x);
-    for (int t = intra ? 1 : 0; t < f; ++t) {
+    // Intra: the anchor, and the input unwrapped into a continuous curve
+    // near it.
+    const double x0 = rot ? motion::WrapAngle(frames(0, c)) : frames(0, c);
+    out.anchor = Quantize(x0, step, 0.0);
+    const double anchor = out.anchor * step;
+    y[0] = rot ? anchor + motion::WrappedDifference(frames(0, c), anchor)
+               : frames(0, c);
+    double previous_x = frames(0, c);
+    double previous_y = y[0];
+    for (int t = 1; t < f; ++t) {
       y[t] = previous_y +
              (rot ? motion::WrappedDifference(frames(t, c), previous_x)
                   : frames(t, c) - previous_x);
@@ -235,8 +289,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
       previous_y = y[t];
     }
     last_original_[i] = frames(f - 1, c);
-    if (intra && f == 1) continue;
-    const double key_step = step * kKeyStepScale;
+    if (f == 1) continue;
     out.key = Quantize(y[f - 1] - anchor, key_step, kBlockDeadZone);
     const double key = anchor + out.key * key_step;
     any |= out.key != 0;
@@ -248,7 +301,6 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     }
     coefficients_.resize(m);
     if (m > 0) DstI(scratch_.data(), coefficients_.data(), m, &basis_);
-    out.coefficients.assign(m, 0);
     for (int k = 0; k < m; ++k) {
       out.coefficients[k] = Quantize(
           coefficients_[k], step * CoefficientStepScale(k, m, sample_rate_hz_),
@@ -257,6 +309,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     }
     any |= out.last != 0;
   }
+  prepared_.valid = false;
 
   bytes_.clear();
   if (any) {

@@ -48,6 +48,13 @@ class GroupEncoder {
                    int step_index, motion::FrameMatrix* recon,
                    std::string* payload);
 
+  // Block mode: does the part of EncodeBlock(frames, false, ...) that does
+  // not depend on the quantizer (unwrapping, the DST of the interior against
+  // the anchor), so that trial encodes of one inter block on copies of this
+  // encoder share it. Used by the next EncodeBlock (which computes it itself
+  // otherwise); only for that block.
+  void PrepareInterBlock(const motion::FrameMatrix& frames);
+
  private:
   void EncodeLossless(const double* frame, bool intra, double* recon,
                       std::string* payload);
@@ -63,6 +70,17 @@ class GroupEncoder {
   std::vector<uint32_t> lossless_prev_;
   std::vector<uint8_t> bytes_;
   DstBasis basis_;
+  // PrepareInterBlock's results: per channel the key's offset from the
+  // anchor and the m DST coefficients of the interior minus the anchor; the
+  // DST of the line's unit ramp (t + 1) / span.
+  struct PreparedBlock {
+    bool valid = false;
+    int m = 0;
+    std::vector<double> key_offset;
+    std::vector<double> interior;  // channels x m
+    std::vector<double> ramp;
+  };
+  PreparedBlock prepared_;
   std::vector<double> scratch_, coefficients_;
   std::vector<double> predictions_;  // low delay: this frame's predictions
   std::vector<int64_t> levels_;

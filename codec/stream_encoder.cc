@@ -243,33 +243,48 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     // A block is known whole before it is coded, so an inter block tries
     // indices around the controller's and keeps the one whose size is
     // nearest the bits wanted without going over by more than 10 % (a
-    // bisection of 4 trials); an intra block takes the controller's index.
-    // This costs four extra encodes per inter block, and keeps the rate of
-    // the seconds close to the target although a block-mode controller
-    // hears back only once per block.
+    // bisection over +-15 indices: 5 trials, the best one kept); an intra
+    // block takes the controller's index. This keeps the rate of the seconds
+    // close to the target although a block-mode controller hears back only
+    // once per block.
     const double wanted = stream_rate_->wanted_bits_per_frame() * frames;
-    int best = stream_rate_->step_index();
-    size_t best_bytes = encode_at(best, false, &trial);
-    int index = best;
+    for (auto& group : groups_) {
+      if (group) group->PrepareInterBlock(input);
+    }
+    struct Trial {
+      int index = -1;
+      size_t bytes = 0;
+      std::vector<std::unique_ptr<GroupEncoder>> encoders;
+      std::array<std::string, kNumJointGroups> payloads;
+      motion::FrameMatrix reconstruction;
+    };
+    auto run = [&](int index) {
+      Trial t;
+      t.index = index;
+      t.bytes = encode_at(index, false, &t.encoders);
+      t.payloads = payloads;
+      t.reconstruction = packet.reconstruction;
+      return t;
+    };
+    auto fits = [&](const Trial& t) { return t.bytes * 8.0 <= 1.1 * wanted; };
+    Trial best = run(stream_rate_->step_index());
     for (int step : {8, 4, 2, 1}) {
-      const bool too_big = best_bytes * 8.0 > 1.1 * wanted;
-      index = std::clamp(best + (too_big ? step : -step), 0, kMaxStepIndex);
-      if (index == best) continue;
-      const size_t bytes = encode_at(index, false, &trial);
-      const bool fits = bytes * 8.0 <= 1.1 * wanted;
-      const bool best_fits = best_bytes * 8.0 <= 1.1 * wanted;
-      if ((fits && (!best_fits || bytes > best_bytes)) ||
-          (!fits && !best_fits && bytes < best_bytes)) {
-        best = index;
-        best_bytes = bytes;
+      const int index = std::clamp(best.index + (fits(best) ? -step : step), 0,
+                                   kMaxStepIndex);
+      if (index == best.index) continue;
+      Trial t = run(index);
+      if ((fits(t) && (!fits(best) || t.bytes > best.bytes)) ||
+          (!fits(t) && !fits(best) && t.bytes < best.bytes)) {
+        best = std::move(t);
       }
     }
-    stream_rate_->SetIndex(best);
-    // Encode the winner again on copies, which then become the state.
-    encode_at(best, false, &trial);
+    stream_rate_->SetIndex(best.index);
+    // The winner's encoders become the state.
     for (int g = 0; g < kNumJointGroups; ++g) {
-      if (groups_[g]) groups_[g] = std::move(trial[g]);
+      if (groups_[g]) groups_[g] = std::move(best.encoders[g]);
     }
+    payloads = std::move(best.payloads);
+    packet.reconstruction = std::move(best.reconstruction);
   } else {
     encode_at(-1, true, &trial);
   }
