@@ -156,9 +156,11 @@ void AddEncodeCommand(CLI::App& app) {
       std::fprintf(stderr, "mocast encode: %s\n", s->rate_warning.c_str());
     }
     const std::string setting =
-        step > 0 ? absl::StrFormat("step %.4g degrees",
-                                   codec::StepForIndex(config.fixed_step_index))
-                 : absl::StrFormat("target %.0f bit/s", rate);
+        config.mode == codec::CodecMode::kLossless ? std::string("bit for bit")
+        : step > 0
+            ? absl::StrFormat("step %.4g degrees",
+                              codec::StepForIndex(config.fixed_step_index))
+            : absl::StrFormat("target %.0f bit/s", rate);
     std::printf(
         "%s: %lld frames, mode %s, %s\n"
         "rate:        %.1f bit/s (%lld packet bytes; file %lld bytes)\n"

@@ -128,10 +128,11 @@ int CoefficientContext(int k);
 struct GroupModels {
   IntegerContext rotation;  // low-delay residuals / block coefficients
   IntegerContext translation;
-  IntegerContext intra;       // intra values
-  IntegerContext step_delta;  // quantizer index changes
-  IntegerContext last;        // block: last significant coefficient + 1
-  IntegerContext key;         // block: keyframe residuals
+  IntegerContext intra;         // intra values
+  WideIntegerContext lossless;  // lossless differences
+  IntegerContext step_delta;    // quantizer index changes
+  IntegerContext last;          // block: last significant coefficient + 1
+  IntegerContext key;           // block: keyframe residuals
   std::array<IntegerContext, kCoefficientContexts> coefficients;
   AdaptiveBit step_changed;
 

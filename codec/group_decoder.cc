@@ -146,9 +146,9 @@ absl::Status GroupDecoder::DecodeLossless(absl::Span<const uint8_t> payload,
   uint32_t previous = 0;
   constexpr int32_t kEscape = int32_t{1} << 30;
   for (int i = 0; i < n; ++i) {
-    const int32_t coded =
-        DecodeInteger(dec, models_.rotation,
-                      ResidualSelector(history_[i].last_magnitude, previous));
+    const int32_t coded = DecodeWideInteger(
+        dec, models_.lossless,
+        ResidualSelector(history_[i].last_magnitude, previous));
     uint32_t o;
     if (coded >= kEscape || coded <= -kEscape) {
       o = dec.DecodeBypass(32);

@@ -161,9 +161,9 @@ void GroupEncoder::EncodeLossless(const double* frame, bool intra,
       constexpr int64_t kEscape = int64_t{1} << 30;
       const int32_t coded =
           static_cast<int32_t>(std::clamp<int64_t>(delta, -kEscape, kEscape));
-      EncodeInteger(enc, models_.rotation,
-                    ResidualSelector(history_[i].last_magnitude, previous),
-                    coded);
+      EncodeWideInteger(enc, models_.lossless,
+                        ResidualSelector(history_[i].last_magnitude, previous),
+                        coded);
       if (coded == kEscape || coded == -kEscape) {
         enc.EncodeBypass(o, 32);
       }

@@ -62,6 +62,29 @@ struct IntegerContext {
                          const IntegerContext&) = default;
 };
 
+// WideIntegerContext: the same integers for values whose magnitude class is
+// usually large (lossless mode: differences of float32 bit patterns, often
+// 2^10 to 2^20). The class is coded as 5 bits, most significant first, on a
+// binary tree of adaptive models (node 1 the root, node 2 n + b the child
+// for bit b; classes 0..30, so 31 is never coded) instead of in unary: five
+// decisions instead of c + 1, and any class distribution can be learned.
+// Zero flag, sign and mantissa as in IntegerContext.
+struct WideIntegerContext {
+  struct Selector {
+    AdaptiveBit zero;
+    AdaptiveBit sign;
+    std::array<AdaptiveBit, 32> class_tree;  // node 0 unused
+    friend bool operator==(const Selector&, const Selector&) = default;
+  };
+  std::array<Selector, kIntegerSelectors> selectors;
+  std::array<AdaptiveBit, kIntegerMaxClass + 1> mantissa_hi;
+  std::array<std::array<AdaptiveBit, 2>, kIntegerMaxClass + 1> mantissa_lo;
+
+  void Reset() { *this = WideIntegerContext(); }
+  friend bool operator==(const WideIntegerContext&,
+                         const WideIntegerContext&) = default;
+};
+
 // A ready-made selector: min(bit_width(magnitude), kIntegerSelectors - 1),
 // i.e. 0 for 0, 1 for 1, 2 for 2..3, 3 for 4..7, ..., 7 for >= 64.
 inline int IntegerMagnitudeBucket(uint32_t magnitude) {

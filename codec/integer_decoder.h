@@ -20,6 +20,11 @@ namespace mocast::codec {
 // [0, kIntegerSelectors)), updating the models exactly as the encoder did.
 int32_t DecodeInteger(RangeDecoder& decoder, IntegerContext& ctx, int selector);
 
+// Reads what EncodeWideInteger wrote. A class of 31 (never written) is
+// corrupt input: it decodes as class 30.
+int32_t DecodeWideInteger(RangeDecoder& decoder, WideIntegerContext& ctx,
+                          int selector);
+
 }  // namespace mocast::codec
 
 #endif  // MOCAST_CODEC_INTEGER_DECODER_H_

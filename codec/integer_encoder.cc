@@ -52,6 +52,30 @@ void EncodeInteger(RangeEncoder& encoder, IntegerContext& ctx, int selector,
   encoder.EncodeBypass(m & ((1u << (c - 2)) - 1u), c - 2);
 }
 
+void EncodeWideInteger(RangeEncoder& encoder, WideIntegerContext& ctx,
+                       int selector, int32_t value) {
+  WideIntegerContext::Selector& sel =
+      ctx.selectors[std::clamp(selector, 0, kIntegerSelectors - 1)];
+  const uint32_t m = IntegerMagnitude(value);
+  encoder.EncodeBit(sel.zero, m != 0);
+  if (m == 0) return;
+  encoder.EncodeBit(sel.sign, value < 0);
+  const int c = std::bit_width(m) - 1;
+  int node = 1;
+  for (int bit = 4; bit >= 0; --bit) {
+    const int b = (c >> bit) & 1;
+    encoder.EncodeBit(sel.class_tree[node], b);
+    node = 2 * node + b;
+  }
+  if (c == 0) return;
+  const int hi = (m >> (c - 1)) & 1;
+  encoder.EncodeBit(ctx.mantissa_hi[c], hi);
+  if (c == 1) return;
+  encoder.EncodeBit(ctx.mantissa_lo[c][hi], (m >> (c - 2)) & 1);
+  if (c == 2) return;
+  encoder.EncodeBypass(m & ((1u << (c - 2)) - 1u), c - 2);
+}
+
 double EstimateIntegerBits(const IntegerContext& ctx, int selector,
                            int32_t value) {
   const IntegerContext::Selector& sel =

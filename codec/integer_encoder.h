@@ -20,6 +20,10 @@ namespace mocast::codec {
 void EncodeInteger(RangeEncoder& encoder, IntegerContext& ctx, int selector,
                    int32_t value);
 
+// The same with the class on a binary tree (WideIntegerContext).
+void EncodeWideInteger(RangeEncoder& encoder, WideIntegerContext& ctx,
+                       int selector, int32_t value);
+
 // Cost in bits that EncodeInteger(…, ctx, selector, value) would have right
 // now, from the current model probabilities, without changing anything. For
 // rate control and rate-distortion decisions; accurate to ~0.01 bit per

@@ -306,6 +306,86 @@ TEST(IntegerCoderTest, TruncatedAndCorruptInputNeverCrashes) {
   EXPECT_EQ(flagged_truncations, 100);
 }
 
+std::vector<uint8_t> EncodeAllWide(const std::vector<int32_t>& values) {
+  std::vector<uint8_t> out;
+  RangeEncoder enc(&out);
+  WideIntegerContext ctx;
+  for (size_t i = 0; i < values.size(); ++i) {
+    EncodeWideInteger(enc, ctx, static_cast<int>(i % 11) - 1, values[i]);
+  }
+  enc.Finish();
+  return out;
+}
+
+std::vector<int32_t> DecodeAllWide(absl::Span<const uint8_t> bytes, size_t n,
+                                   absl::Status* status) {
+  RangeDecoder dec(bytes);
+  WideIntegerContext ctx;
+  std::vector<int32_t> values(n);
+  for (size_t i = 0; i < n; ++i) {
+    values[i] = DecodeWideInteger(dec, ctx, static_cast<int>(i % 11) - 1);
+  }
+  *status = dec.status();
+  return values;
+}
+
+TEST(WideIntegerCoderTest, EdgeAndLaplaceValuesRoundTrip) {
+  std::vector<int32_t> values = {0,
+                                 1,
+                                 -1,
+                                 2,
+                                 -3,
+                                 4,
+                                 -7,
+                                 8,
+                                 std::numeric_limits<int32_t>::max(),
+                                 -std::numeric_limits<int32_t>::max(),
+                                 0};
+  for (int shift = 0; shift < 31; ++shift) {
+    values.push_back(int32_t{1} << shift);
+    values.push_back(-((int32_t{1} << shift) + 1));
+  }
+  for (double b : {0.3, 40.0, 3e5}) {
+    const std::vector<int32_t> l = LaplaceSamples(b, 3000, 7);
+    values.insert(values.end(), l.begin(), l.end());
+  }
+  const std::vector<uint8_t> bytes = EncodeAllWide(values);
+  absl::Status status;
+  EXPECT_EQ(DecodeAllWide(bytes, values.size(), &status), values);
+  EXPECT_TRUE(status.ok()) << status;
+}
+
+// Large magnitudes (the lossless mode's float differences) cost no more than
+// with the unary classes, and wide integers decode with fewer decisions.
+TEST(WideIntegerCoderTest, AsGoodAsUnaryClassesOnLargeValues) {
+  const std::vector<int32_t> values = LaplaceSamples(2e4, 20000, 3);
+  const size_t wide = EncodeAllWide(values).size();
+  std::vector<int> selectors(values.size());
+  for (size_t i = 0; i < selectors.size(); ++i) {
+    selectors[i] = static_cast<int>(i % 11) - 1;
+  }
+  const size_t unary = EncodeAll(values, selectors).size();
+  EXPECT_LE(wide, unary * 1.005) << wide << " vs " << unary;
+}
+
+TEST(WideIntegerCoderTest, TruncatedAndCorruptInputNeverCrashes) {
+  const std::vector<int32_t> values = LaplaceSamples(5e3, 3000, 5);
+  const std::vector<uint8_t> bytes = EncodeAllWide(values);
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 100; ++trial) {
+    absl::Status status;
+    const size_t keep = rng() % bytes.size();
+    DecodeAllWide(absl::MakeConstSpan(bytes).first(keep), values.size(),
+                  &status);
+    EXPECT_FALSE(status.ok());
+    std::vector<uint8_t> garbage(rng() % 256);
+    for (uint8_t& b : garbage) b = static_cast<uint8_t>(rng());
+    for (int32_t v : DecodeAllWide(garbage, 5000, &status)) {
+      EXPECT_GE(v, -std::numeric_limits<int32_t>::max());
+    }
+  }
+}
+
 // Thread CPU time in seconds (not wall time: the machine may be shared).
 double CpuSeconds() {
   timespec ts;

@@ -7,6 +7,7 @@
 #include <random>
 #include <sstream>
 
+#include "absl/strings/str_cat.h"
 #include "codec/byte_io.h"
 #include "codec/group_coder_shared.h"
 #include "codec/mcs_file.h"
@@ -512,11 +513,15 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
     EXPECT_EQ(h->skeleton.joint_group(j), clip.skeleton.joint_group(j));
   }
-  // Unknown major version.
-  std::string v2 = bytes;
-  v2[4] = 2;
-  EXPECT_THAT(ParseStreamHeader(AsBytes(v2)).status().message(),
-              HasSubstr("major version 2"));
+  // Unknown major versions: the next one, and version 1 (whose lossless
+  // payload codes differently).
+  EXPECT_EQ(static_cast<uint8_t>(bytes[4]), kBitstreamMajorVersion);
+  for (uint8_t major : {3, 1}) {
+    std::string other = bytes;
+    other[4] = static_cast<char>(major);
+    EXPECT_THAT(ParseStreamHeader(AsBytes(other)).status().message(),
+                HasSubstr(absl::StrCat("major version ", major)));
+  }
   // A higher minor version is accepted.
   std::string minor = bytes;
   minor[5] = 9;
