@@ -4,7 +4,10 @@
 // A TARGET qN is the fixed quantizer index N instead of a rate.
 // Environment: MGROUPS=a,b (groups to code), INTRA=S (intra interval),
 // BLOCK=S (block duration), OUTBVH=FILE (write the decoded clip and, as
-// FILE.orig.bvh, the input).
+// FILE.orig.bvh, the input), SECONDS=1 (print the bits of every calendar
+// second), FRAMING=1 (print the share of packet bytes outside the group
+// payloads). Each line also gives the worst whole second after the first
+// two against the target and how many are outside +-25 %.
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -68,6 +71,19 @@ int main(int argc, char** argv) {
         config.target_bps, run->bps, run->bps_after_1s, run->psnr_db,
         run->vpsnr_db, run->translation_vpsnr_db, 100 * worst, outside, counted,
         run->rate_warning.c_str());
+    if (getenv("SECONDS")) {
+      for (double b : run->bits_per_second) std::printf(" %.0f", b);
+      std::printf("\n");
+    }
+    if (getenv("FRAMING")) {
+      std::printf(
+          "  packets' framing %.1f %% of the bytes, %.2f payloads and "
+          "%.2f payload bytes per frame\n",
+          100.0 * run->framing_bytes / std::max<int64_t>(run->bytes, 1),
+          static_cast<double>(run->payloads) / clip->num_frames(),
+          static_cast<double>(run->bytes - run->framing_bytes) /
+              clip->num_frames());
+    }
     if (getenv("OUTBVH")) {
       (void)motion::WriteBvhFile(run->decoded, getenv("OUTBVH"));
       (void)motion::WriteBvhFile(*clip,

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "codec/byte_io.h"
+#include "codec/packet.h"
 #include "codec/stream_decoder.h"
 #include "codec/stream_encoder.h"
 #include "metrics/clip_quality.h"
@@ -36,6 +37,17 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
         run.bits_per_second.resize(second + 1, 0.0);
       }
       run.bits_per_second[second] += p.packet.bytes.size() * 8.0;
+      if (absl::StatusOr<codec::PacketView> view =
+              codec::ParsePacket(codec::AsBytes(p.packet.bytes));
+          view.ok()) {
+        int64_t payload = 0;
+        for (const auto& span : view->payloads) {
+          payload += static_cast<int64_t>(span.size());
+          run.payloads += !span.empty();
+        }
+        run.framing_bytes +=
+            static_cast<int64_t>(p.packet.bytes.size()) - payload;
+      }
       if (p.packet.first_frame >= first_second) {
         bytes_after_1s += static_cast<int64_t>(p.packet.bytes.size());
       }

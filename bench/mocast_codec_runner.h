@@ -21,6 +21,8 @@ struct CodecRun {
   double vpsnr_db = 0;      // stream VPSNR
   double translation_vpsnr_db = 0;
   int64_t bytes = 0;
+  int64_t framing_bytes = 0;  // packet bytes outside the group payloads
+  int64_t payloads = 0;       // non-empty group payloads
   // Packet bits by the second their first frame falls in (the last entry
   // may be a partial second).
   std::vector<double> bits_per_second;

@@ -12,19 +12,28 @@ namespace {
 // and at most (the gain follows the bits per channel-sample).
 constexpr double kMinGain = 6.0;
 constexpr double kMaxGain = 64.0;
-// Time constants in seconds: rate average, correction, bucket drain.
-// The index loop (average and correction) is several times faster than the
-// bucket loop, which keeps the cascade from oscillating.
-constexpr double kAverageS = 0.2;
-constexpr double kCorrectS = 0.1;
-constexpr double kDrainS = 2.0;
+// The guard holds each calendar second within this fraction of the target
+// (inside the promised 25 %), and moves towards finer steps by at most this
+// many index units per packet.
+constexpr double kGuardBand = 0.18;
+constexpr double kGuardFinerStep = 2.0;
 // Start at a 1 degree step: 180 * 2^((i - 228) / 8) = 1.
 constexpr int kInitialIndex = 168;
 }  // namespace
 
+RateControllerTiming RateControllerTiming::LowDelay() {
+  return {.average_s = 0.05, .correct_s = 0.3, .drain_s = 2.0};
+}
+
+RateControllerTiming RateControllerTiming::Block() {
+  return {.average_s = 0.2, .correct_s = 0.1, .drain_s = 2.0};
+}
+
 RateController::RateController(double target_bps, double sample_rate_hz,
-                               int frames_per_intra, int channels)
-    : target_bps_(target_bps),
+                               int frames_per_intra, int channels,
+                               RateControllerTiming timing)
+    : timing_(timing),
+      target_bps_(target_bps),
       sample_rate_hz_(sample_rate_hz),
       frames_per_intra_(std::max(frames_per_intra, 1)),
       channels_(std::max(channels, 1)),
@@ -42,8 +51,14 @@ void RateController::SetIndex(int index) {
   index_f_ = index_;
 }
 
+int64_t RateController::FirstFrameOfSecond(int64_t second) const {
+  return static_cast<int64_t>(std::ceil(second * sample_rate_hz_ - 1e-9));
+}
+
 void RateController::Update(int64_t bits, int frames, bool intra) {
   if (frames <= 0) return;
+  const int coded_at = index_;
+  if (intra) last_intra_frame_ = total_frames_;
   const bool warming_up = total_frames_ < sample_rate_hz_;
   total_bits_ += bits;
   total_frames_ += frames;
@@ -63,7 +78,7 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
     }
   } else {
     const double per_frame = static_cast<double>(bits) / frames;
-    const double a = 1.0 - std::exp(-seconds * warmup / kAverageS);
+    const double a = 1.0 - std::exp(-seconds * warmup / timing_.average_s);
     inter_bits_per_frame_ =
         inter_bits_per_frame_ < 0
             ? per_frame
@@ -76,22 +91,78 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       std::max(inter * (1.0 - 1.0 / frames_per_intra_) + intra_share, 1e-3);
   const double wanted =
       target_per_frame *
-      std::clamp(
-          1.0 - bucket_bits_ / (target_per_frame * sample_rate_hz_ * kDrainS),
-          0.25, 4.0);
+      std::clamp(1.0 - bucket_bits_ / (target_per_frame * sample_rate_hz_ *
+                                       timing_.drain_s),
+                 0.25, 4.0);
   wanted_bits_per_frame_ = wanted;
   const double gain =
       std::clamp(8.0 * expected / channels_, kMinGain, kMaxGain);
   index_f_ += gain * std::log2(expected / wanted) *
-              std::min(1.0, seconds * warmup / kCorrectS);
+              std::min(1.0, seconds * warmup / timing_.correct_s);
+  // The guard on the current calendar second: if the rest of it, at the
+  // current rate, would end the second outside the band, move at once to
+  // the index that ends it on the band's edge.
+  {
+    const int64_t second = static_cast<int64_t>(
+        std::floor((total_frames_ - frames + 1e-9) / sample_rate_hz_));
+    if (second != second_) {
+      second_ = second;
+      second_bits_ = 0;
+    }
+    second_bits_ += static_cast<double>(bits);
+    const int64_t end = FirstFrameOfSecond(second_ + 1);
+    const int64_t left = end - total_frames_;
+    if (second_ >= 1 && left > 0) {
+      const double budget =
+          target_per_frame *
+          static_cast<double>(end - FirstFrameOfSecond(second_));
+      // The rest of the second: its predicted frames, and the intra packets
+      // due in it.
+      int64_t intras = 0;
+      if (last_intra_frame_ >= 0) {
+        for (int64_t f = last_intra_frame_ + frames_per_intra_; f < end;
+             f += frames_per_intra_) {
+          intras += f >= total_frames_;
+        }
+      }
+      const double rest =
+          inter * (left - intras) + std::max(intra_bits_, 0.0) * intras;
+      const double high = (1 + kGuardBand) * budget - second_bits_;
+      const double low = (1 - kGuardBand) * budget - second_bits_;
+      // The index i at which the rest costs `bits`: rest 2^(-(i - index_)
+      // / gain) = bits. Only coarser for the upper edge, only finer (and at
+      // most kGuardFinerStep per packet: where almost nothing is coded the
+      // model says little, and a jump would overshoot) for the lower.
+      if (high <= 0) {
+        index_f_ = kMaxStepIndex;
+      } else if (rest > 0) {
+        index_f_ = std::max(index_f_, index_ + gain * std::log2(rest / high));
+      }
+      if (low > 0 && rest > 0) {
+        const double finer = index_ + gain * std::log2(rest / low);
+        if (finer < index_f_) {
+          index_f_ = std::max(finer, index_f_ - kGuardFinerStep);
+        }
+      }
+    }
+  }
   index_f_ = std::clamp(index_f_, 0.0, static_cast<double>(kMaxStepIndex));
   index_ = static_cast<int>(std::lround(index_f_));
 
-  if (index_ == kMaxStepIndex && expected > 1.05 * target_per_frame) {
-    saturated_s_ += seconds;
-    if (saturated_s_ >= 2.0) out_of_reach_ = true;
-  } else {
-    saturated_s_ = 0;
+  // Out of reach: over 2 s the packets, coded at (or within 4 steps of, as
+  // the guard nudges) the coarsest quantizer on average, still spent over
+  // 5 % more than the target.
+  if (!warming_up) {
+    window_s_ += seconds;
+    window_bits_ += static_cast<double>(bits);
+    window_index_s_ += coded_at * seconds;
+    if (window_s_ >= 2.0) {
+      if (window_index_s_ / window_s_ >= kMaxStepIndex - 4 &&
+          window_bits_ > 1.05 * target_bps_ * window_s_) {
+        out_of_reach_ = true;
+      }
+      window_s_ = window_bits_ = window_index_s_ = 0;
+    }
   }
 }
 

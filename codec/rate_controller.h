@@ -1,15 +1,28 @@
 // RateController: picks the quantizer index, packet by packet, so that the
-// bits spent track a target rate. Encoder-only.
+// bits spent track a target rate: the mean within 5 % and every calendar
+// second (frames [ceil(s fs), ceil((s + 1) fs))) within 25 %. Encoder-only.
 //
 // Model: the coder spends `inter` bits per predicted frame (an average over
-// the last ~0.3 s) and `intra` bits per intra packet (averaged over intra
-// packets); at the current index the expected rate is their mix at the
-// configured intra interval. The controller moves a fractional index by the
-// log2 ratio of the expected rate to the rate wanted now, which is the
-// target corrected by the bits over or under budget so far (a bucket that
-// drains over about two seconds, emptied once after the first second).
-// Steps of one index change the quantizer by
-// 2^(1/8), about 9 %.
+// the last `average_s`) and `intra` bits per intra packet (averaged over
+// intra packets); at the current index the expected rate is their mix at the
+// configured intra interval, and one index unit changes it by 2^(-1/gain),
+// gain = 8 x bits per channel-sample (6..64).
+//
+// Two loops set the index:
+//  - the rate loop moves a fractional index by the log2 ratio of the
+//    expected rate to the rate wanted, the target corrected by the bits over
+//    or under budget so far (a bucket that drains over `drain_s`, emptied
+//    once after the first second), over `correct_s`;
+//  - the guard on the current calendar second: when the bits spent in it
+//    plus what its remaining frames (and any intra packet due in it) would
+//    spend at the current index end outside +-18 % of its budget, the index
+//    moves at once to the one that ends it on that edge (towards finer steps
+//    by at most 2 units per packet).
+// With the guard keeping the seconds, the rate loop can be slow, and a slow
+// loop keeps the quantizer, and with it the quality, steady: the quality
+// for the bits is best at a constant quantizer (measured on the development
+// clips: the rate at equal VPSNR relative to a fixed quantizer, 1.86x with
+// a 0.1 s loop and no guard, 1.54x with the low-delay timing and the guard).
 //
 // Not thread-safe.
 #ifndef MOCAST_CODEC_RATE_CONTROLLER_H_
@@ -19,14 +32,25 @@
 
 namespace mocast::codec {
 
+// Time constants of the rate loop, in seconds.
+struct RateControllerTiming {
+  double average_s;  // of the bits per predicted frame
+  double correct_s;  // of the index correction
+  double drain_s;    // of the bucket
+
+  // One packet per frame: a slow, steady loop (the guard keeps the seconds).
+  static RateControllerTiming LowDelay();
+  // A packet per block, each tried at several indices against
+  // wanted_bits_per_frame(): the fast loop that search was tuned with.
+  static RateControllerTiming Block();
+};
+
 class RateController {
  public:
   // `frames_per_intra`: frames between intra packets.
-  // `channels`: the channels coded under this controller (sets the gain:
-  // at b bits per channel-sample one index step changes the rate by about
-  // 1/(8 b) of an octave).
+  // `channels`: the channels coded under this controller (sets the gain).
   RateController(double target_bps, double sample_rate_hz, int frames_per_intra,
-                 int channels);
+                 int channels, RateControllerTiming timing);
 
   int step_index() const { return index_; }
   double target_bps() const { return target_bps_; }
@@ -40,13 +64,17 @@ class RateController {
   // Overrides the index (after such a trial); Update() continues from it.
   void SetIndex(int index);
 
-  // True when the coarsest quantizer still spends more than the target
-  // (by over 5 %) over the last seconds: the target is out of reach.
+  // True when packets coded at (or, as the guard nudges, within 4 units of)
+  // the coarsest quantizer on average over 2 s still spent over 5 % more
+  // than the target: the target is out of reach.
   bool out_of_reach() const { return out_of_reach_; }
   // The rate spent so far, in bit/s.
   double measured_bps() const;
 
  private:
+  int64_t FirstFrameOfSecond(int64_t second) const;
+
+  RateControllerTiming timing_;
   double target_bps_;
   double sample_rate_hz_;
   int frames_per_intra_;
@@ -54,12 +82,20 @@ class RateController {
   double wanted_bits_per_frame_;
   double index_f_;
   int index_;
+
   double bucket_bits_ = 0;  // spent minus budget so far
+  int64_t second_ = -1;     // calendar second of the last packet
+  double second_bits_ = 0;  // bits spent in it so far
+  int64_t last_intra_frame_ = -1;
   double inter_bits_per_frame_ = -1;
   double intra_bits_ = -1;
   int64_t total_bits_ = 0;
   int64_t total_frames_ = 0;
-  double saturated_s_ = 0;
+  // The current 2 s window (after the first second) of the out-of-reach
+  // test: seconds, bits, and the sum of index x seconds.
+  double window_s_ = 0;
+  double window_bits_ = 0;
+  double window_index_s_ = 0;
   bool out_of_reach_ = false;
 };
 

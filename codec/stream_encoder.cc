@@ -71,6 +71,9 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
   frames_per_intra_ =
       std::max(1, static_cast<int>(std::lround(config_.intra_interval_s * fs)));
   groups_.resize(kNumJointGroups);
+  const RateControllerTiming timing = header_.mode == CodecMode::kBlock
+                                          ? RateControllerTiming::Block()
+                                          : RateControllerTiming::LowDelay();
   // A fixed quantizer needs no rate control.
   const bool fixed = config_.fixed_step_index >= 0;
   bool per_group = false;
@@ -84,7 +87,7 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
       const double t = config_.group_target_bps[static_cast<int>(g)];
       group_rate_[static_cast<int>(g)] = std::make_unique<RateController>(
           t > 0 ? t : 1e-3, fs, frames_per_intra_,
-          static_cast<int>(header_.skeleton.group_channels(g).size()));
+          static_cast<int>(header_.skeleton.group_channels(g).size()), timing);
     }
   }
   if (!per_group && !fixed) {
@@ -95,7 +98,7 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
       }
     }
     stream_rate_ = std::make_unique<RateController>(
-        config_.target_bps, fs, frames_per_intra_, channels);
+        config_.target_bps, fs, frames_per_intra_, channels, timing);
   }
   if (header_.mode == CodecMode::kBlock) {
     block_.resize(header_.block_frames, header_.skeleton.num_channels());
