@@ -343,6 +343,8 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     enc.Finish();
   }
   payload->assign(bytes_.begin(), bytes_.end());
+  // A size-only trial: the caller discards this encoder.
+  if (recon == nullptr) return;
 
   std::vector<double> dequantized;
   for (int i = 0; i < n; ++i) {

@@ -43,7 +43,8 @@ class GroupEncoder {
                    double* recon, std::string* payload);
 
   // Block mode: codes frames.rows() frames (at most the stream's block
-  // length) as one block.
+  // length) as one block. With recon null only *payload is made (for a
+  // trial of the payload's size; the encoder's state is then not usable).
   void EncodeBlock(const motion::FrameMatrix& frames, bool intra,
                    int step_index, motion::FrameMatrix* recon,
                    std::string* payload);

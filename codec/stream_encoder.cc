@@ -246,7 +246,7 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     // A block is known whole before it is coded, so an inter block tries
     // indices around the controller's and keeps the one whose size is
     // nearest the bits wanted without going over by more than 10 % (a
-    // bisection over +-15 indices: 5 trials, the best one kept); an intra
+    // bisection over +-15 indices: 5 trials); an intra
     // block takes the controller's index. This keeps the rate of the seconds
     // close to the target although a block-mode controller hears back only
     // once per block.
@@ -254,40 +254,32 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     for (auto& group : groups_) {
       if (group) group->PrepareInterBlock(input);
     }
-    struct Trial {
-      int index = -1;
-      size_t bytes = 0;
-      std::vector<std::unique_ptr<GroupEncoder>> encoders;
-      std::array<std::string, kNumJointGroups> payloads;
-      motion::FrameMatrix reconstruction;
+    // The trials code on copies and only measure the size; the winner is
+    // then coded for real. All share the quantizer-independent part.
+    auto size_at = [&](int index) {
+      for (int g = 0; g < kNumJointGroups; ++g) {
+        if (!groups_[g]) continue;
+        GroupEncoder copy(*groups_[g]);
+        copy.EncodeBlock(input, intra, index, nullptr, &payloads[g]);
+      }
+      return BuildPacket(intra, short_frames, payloads).size();
     };
-    auto run = [&](int index) {
-      Trial t;
-      t.index = index;
-      t.bytes = encode_at(index, false, &t.encoders);
-      t.payloads = payloads;
-      t.reconstruction = packet.reconstruction;
-      return t;
-    };
-    auto fits = [&](const Trial& t) { return t.bytes * 8.0 <= 1.1 * wanted; };
-    Trial best = run(stream_rate_->step_index());
+    auto fits = [&](size_t bytes) { return bytes * 8.0 <= 1.1 * wanted; };
+    int best = stream_rate_->step_index();
+    size_t best_bytes = size_at(best);
     for (int step : {8, 4, 2, 1}) {
-      const int index = std::clamp(best.index + (fits(best) ? -step : step), 0,
+      const int index = std::clamp(best + (fits(best_bytes) ? -step : step), 0,
                                    kMaxStepIndex);
-      if (index == best.index) continue;
-      Trial t = run(index);
-      if ((fits(t) && (!fits(best) || t.bytes > best.bytes)) ||
-          (!fits(t) && !fits(best) && t.bytes < best.bytes)) {
-        best = std::move(t);
+      if (index == best) continue;
+      const size_t bytes = size_at(index);
+      if ((fits(bytes) && (!fits(best_bytes) || bytes > best_bytes)) ||
+          (!fits(bytes) && !fits(best_bytes) && bytes < best_bytes)) {
+        best = index;
+        best_bytes = bytes;
       }
     }
-    stream_rate_->SetIndex(best.index);
-    // The winner's encoders become the state.
-    for (int g = 0; g < kNumJointGroups; ++g) {
-      if (groups_[g]) groups_[g] = std::move(best.encoders[g]);
-    }
-    payloads = std::move(best.payloads);
-    packet.reconstruction = std::move(best.reconstruction);
+    stream_rate_->SetIndex(best);
+    encode_at(best, true, &trial);
   } else {
     encode_at(-1, true, &trial);
   }

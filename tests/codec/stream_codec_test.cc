@@ -283,7 +283,7 @@ TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
 }
 
 // Block mode: the mean lands; the per-second rate swings with the intra
-// blocks (a known limitation, see codec/README.md), so only the mean is
+// blocks (a known limitation, see bench/README.md), so only the mean is
 // required here.
 TEST(StreamCodecTest, RateLandsOnTargetBlock) {
   motion::SyntheticSource source(motion::MotionType::kDance, 3);
