@@ -183,38 +183,58 @@ void GroupEncoder::EncodeLossless(const double* frame, bool intra,
   payload->assign(bytes_.begin(), bytes_.end());
 }
 
-void GroupEncoder::PrepareInterBlock(const motion::FrameMatrix& frames) {
+void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
   const int n = layout_.size();
   const int f = static_cast<int>(frames.rows());
   // Inter: the anchor is the previous block's last reconstruction, at block
-  // position -1, so span = f and m = f - 1 interior frames.
-  const int m = std::max(f - 1, 0);
+  // position -1 (span f, m = f - 1 interior frames). Intra: the anchor is the
+  // block's first frame, quantized (span f - 1, m = f - 2).
+  const int span = intra ? f - 1 : f;
+  const int m = std::max(span - 1, 0);
   prepared_.valid = true;
+  prepared_.intra = intra;
   prepared_.m = m;
+  prepared_.origin.assign(n, 0.0);
   prepared_.key_offset.assign(n, 0.0);
   prepared_.interior.assign(size_t{1} * n * m, 0.0);
   prepared_.ramp.assign(m, 0.0);
+  prepared_.ones.assign(m, 0.0);
   scratch_.resize(m);
-  for (int t = 0; t < m; ++t) scratch_[t] = (t + 1.0) / f;
-  if (m > 0) DstI(scratch_.data(), prepared_.ramp.data(), m, &basis_);
+  if (m > 0) {
+    for (int t = 0; t < m; ++t) scratch_[t] = (t + 1.0) / span;
+    DstI(scratch_.data(), prepared_.ramp.data(), m, &basis_);
+    std::fill(scratch_.begin(), scratch_.end(), 1.0);
+    DstI(scratch_.data(), prepared_.ones.data(), m, &basis_);
+  }
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
-    const double anchor = history_[i].r1;
-    // The input unwrapped into a continuous curve near the anchor.
-    double previous_x = last_original_[i];
-    double previous_y =
-        rot ? anchor + motion::WrappedDifference(previous_x, anchor)
-            : previous_x;
-    for (int t = 0; t < f; ++t) {
+    // The input unwrapped into a continuous curve starting near the origin
+    // (the anchor of an inter block; the wrapped first value of an intra
+    // block, which its quantized anchor is within half a step of).
+    double origin, previous_x, previous_y;
+    if (intra) {
+      origin = rot ? motion::WrapAngle(frames(0, c)) : frames(0, c);
+      previous_x = frames(0, c);
+      previous_y = origin;
+    } else {
+      origin = history_[i].r1;
+      previous_x = last_original_[i];
+      previous_y = rot ? origin + motion::WrappedDifference(previous_x, origin)
+                       : previous_x;
+    }
+    prepared_.origin[i] = origin;
+    // Interior frame t sits at block position t + 1 (intra) or t (inter).
+    const int first = intra ? 1 : 0;
+    for (int t = first; t < f; ++t) {
       const double y = previous_y + (rot ? motion::WrappedDifference(
                                                frames(t, c), previous_x)
                                          : frames(t, c) - previous_x);
       previous_x = frames(t, c);
       previous_y = y;
-      if (t < m) scratch_[t] = y - anchor;
+      if (t - first < m) scratch_[t - first] = y - origin;
     }
-    prepared_.key_offset[i] = previous_y - anchor;
+    prepared_.key_offset[i] = previous_y - origin;
     if (m > 0) {
       DstI(scratch_.data(), prepared_.interior.data() + size_t{1} * i * m, m,
            &basis_);
@@ -244,67 +264,34 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     std::vector<int64_t> coefficients;
   };
   std::vector<Coded> coded(n);
-  if (!intra && !(prepared_.valid && prepared_.m == m)) {
-    PrepareInterBlock(frames);
+  if (!(prepared_.valid && prepared_.intra == intra && prepared_.m == m)) {
+    PrepareBlock(frames, intra);
   }
-  std::vector<double> y(f);
   bool any = intra;
   for (int i = 0; i < n; ++i) {
-    const int c = layout_.channels[i];
-    const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, step_index);
     const double key_step = step * kKeyStepScale;
     Coded& out = coded[i];
     out.coefficients.assign(m, 0);
-    if (!intra) {
-      // Interior residual from the line = DST(interior - anchor) - (key -
-      // anchor) DST(ramp), by linearity.
-      out.key = Quantize(prepared_.key_offset[i], key_step, kBlockDeadZone);
-      const double key_offset = out.key * key_step;
-      any |= out.key != 0;
-      const double* interior = prepared_.interior.data() + size_t{1} * i * m;
-      for (int k = 0; k < m; ++k) {
-        out.coefficients[k] = Quantize(
-            interior[k] - key_offset * prepared_.ramp[k],
-            step * CoefficientStepScale(k, m, sample_rate_hz_), kDeadZone);
-        if (out.coefficients[k] != 0) out.last = k + 1;
-      }
-      any |= out.last != 0;
-      continue;
+    // The anchor's offset from the origin the block was prepared against.
+    double shift = 0;
+    if (intra) {
+      out.anchor = Quantize(prepared_.origin[i], step, 0.0);
+      shift = prepared_.origin[i] - out.anchor * step;
+      if (f == 1) continue;
     }
-    // Intra: the anchor, and the input unwrapped into a continuous curve
-    // near it.
-    const double x0 = rot ? motion::WrapAngle(frames(0, c)) : frames(0, c);
-    out.anchor = Quantize(x0, step, 0.0);
-    const double anchor = out.anchor * step;
-    y[0] = rot ? anchor + motion::WrappedDifference(frames(0, c), anchor)
-               : frames(0, c);
-    double previous_x = frames(0, c);
-    double previous_y = y[0];
-    for (int t = 1; t < f; ++t) {
-      y[t] = previous_y +
-             (rot ? motion::WrappedDifference(frames(t, c), previous_x)
-                  : frames(t, c) - previous_x);
-      previous_x = frames(t, c);
-      previous_y = y[t];
-    }
-    last_original_[i] = frames(f - 1, c);
-    if (f == 1) continue;
-    out.key = Quantize(y[f - 1] - anchor, key_step, kBlockDeadZone);
-    const double key = anchor + out.key * key_step;
+    // The interior residual from the line anchor -> key is, by linearity,
+    // DST(interior - origin) + shift DST(1) - (key - anchor) DST(ramp).
+    out.key =
+        Quantize(prepared_.key_offset[i] + shift, key_step, kBlockDeadZone);
+    const double key_offset = out.key * key_step;
     any |= out.key != 0;
-    // Interior residual from the line, its DST, quantized per band.
-    scratch_.resize(m);
-    for (int t = 0; t < m; ++t) {
-      const int pos = anchor_pos + 1 + t;
-      scratch_[t] = y[pos] - (anchor + (key - anchor) * (t + 1) / span);
-    }
-    coefficients_.resize(m);
-    if (m > 0) DstI(scratch_.data(), coefficients_.data(), m, &basis_);
+    const double* interior = prepared_.interior.data() + size_t{1} * i * m;
     for (int k = 0; k < m; ++k) {
       out.coefficients[k] = Quantize(
-          coefficients_[k], step * CoefficientStepScale(k, m, sample_rate_hz_),
-          kDeadZone);
+          interior[k] + shift * prepared_.ones[k] -
+              key_offset * prepared_.ramp[k],
+          step * CoefficientStepScale(k, m, sample_rate_hz_), kDeadZone);
       if (out.coefficients[k] != 0) out.last = k + 1;
     }
     any |= out.last != 0;

@@ -49,12 +49,12 @@ class GroupEncoder {
                    int step_index, motion::FrameMatrix* recon,
                    std::string* payload);
 
-  // Block mode: does the part of EncodeBlock(frames, false, ...) that does
-  // not depend on the quantizer (unwrapping, the DST of the interior against
-  // the anchor), so that trial encodes of one inter block on copies of this
-  // encoder share it. Used by the next EncodeBlock (which computes it itself
-  // otherwise); only for that block.
-  void PrepareInterBlock(const motion::FrameMatrix& frames);
+  // Block mode: does the part of EncodeBlock(frames, intra, ...) that does
+  // not depend on the quantizer (unwrapping, the DSTs of the interior), so
+  // that trial encodes of one block on copies of this encoder share it. Used
+  // by the next EncodeBlock (which computes it itself otherwise); only for
+  // that block.
+  void PrepareBlock(const motion::FrameMatrix& frames, bool intra);
 
  private:
   void EncodeLossless(const double* frame, bool intra, double* recon,
@@ -71,12 +71,16 @@ class GroupEncoder {
   std::vector<uint32_t> lossless_prev_;
   std::vector<uint8_t> bytes_;
   DstBasis basis_;
-  // PrepareInterBlock's results: per channel the key's offset from the
-  // anchor and the m DST coefficients of the interior minus the anchor; the
-  // DST of the line's unit ramp (t + 1) / span.
+  // PrepareBlock's results: per channel the origin (an inter block's
+  // anchor, an intra block's wrapped first value), the key's offset from it
+  // and the m DST coefficients of the interior minus it; the DSTs of the
+  // line's unit ramp (t + 1) / span and of ones.
   struct PreparedBlock {
     bool valid = false;
+    bool intra = false;
     int m = 0;
+    std::vector<double> origin;
+    std::vector<double> ones;
     std::vector<double> key_offset;
     std::vector<double> interior;  // channels x m
     std::vector<double> ramp;
