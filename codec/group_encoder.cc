@@ -1,6 +1,7 @@
 #include "codec/group_encoder.h"
 
 #include <cmath>
+#include <memory>
 
 #include "codec/integer_encoder.h"
 #include "codec/range_encoder.h"
@@ -191,20 +192,21 @@ void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
   // block's first frame, quantized (span f - 1, m = f - 2).
   const int span = intra ? f - 1 : f;
   const int m = std::max(span - 1, 0);
-  prepared_.valid = true;
-  prepared_.intra = intra;
-  prepared_.m = m;
-  prepared_.origin.assign(n, 0.0);
-  prepared_.key_offset.assign(n, 0.0);
-  prepared_.interior.assign(size_t{1} * n * m, 0.0);
-  prepared_.ramp.assign(m, 0.0);
-  prepared_.ones.assign(m, 0.0);
+  // A new object: trial copies of this encoder share the previous one.
+  auto prepared = std::make_shared<PreparedBlock>();
+  prepared->intra = intra;
+  prepared->m = m;
+  prepared->origin.assign(n, 0.0);
+  prepared->key_offset.assign(n, 0.0);
+  prepared->interior.assign(size_t{1} * n * m, 0.0);
+  prepared->ramp.assign(m, 0.0);
+  prepared->ones.assign(m, 0.0);
   scratch_.resize(m);
   if (m > 0) {
     for (int t = 0; t < m; ++t) scratch_[t] = (t + 1.0) / span;
-    DstI(scratch_.data(), prepared_.ramp.data(), m, &basis_);
+    DstI(scratch_.data(), prepared->ramp.data(), m, basis_.get());
     std::fill(scratch_.begin(), scratch_.end(), 1.0);
-    DstI(scratch_.data(), prepared_.ones.data(), m, &basis_);
+    DstI(scratch_.data(), prepared->ones.data(), m, basis_.get());
   }
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
@@ -223,7 +225,7 @@ void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
       previous_y = rot ? origin + motion::WrappedDifference(previous_x, origin)
                        : previous_x;
     }
-    prepared_.origin[i] = origin;
+    prepared->origin[i] = origin;
     // Interior frame t sits at block position t + 1 (intra) or t (inter).
     const int first = intra ? 1 : 0;
     for (int t = first; t < f; ++t) {
@@ -234,13 +236,14 @@ void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
       previous_y = y;
       if (t - first < m) scratch_[t - first] = y - origin;
     }
-    prepared_.key_offset[i] = previous_y - origin;
+    prepared->key_offset[i] = previous_y - origin;
     if (m > 0) {
-      DstI(scratch_.data(), prepared_.interior.data() + size_t{1} * i * m, m,
-           &basis_);
+      DstI(scratch_.data(), prepared->interior.data() + size_t{1} * i * m, m,
+           basis_.get());
     }
     last_original_[i] = frames(f - 1, c);
   }
+  prepared_ = std::move(prepared);
 }
 
 void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
@@ -264,9 +267,10 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     std::vector<int64_t> coefficients;
   };
   std::vector<Coded> coded(n);
-  if (!(prepared_.valid && prepared_.intra == intra && prepared_.m == m)) {
+  if (!(prepared_ && prepared_->intra == intra && prepared_->m == m)) {
     PrepareBlock(frames, intra);
   }
+  const PreparedBlock& prepared = *prepared_;
   bool any = intra;
   for (int i = 0; i < n; ++i) {
     const double step = layout_.Step(i, step_index);
@@ -276,27 +280,27 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     // The anchor's offset from the origin the block was prepared against.
     double shift = 0;
     if (intra) {
-      out.anchor = Quantize(prepared_.origin[i], step, 0.0);
-      shift = prepared_.origin[i] - out.anchor * step;
+      out.anchor = Quantize(prepared.origin[i], step, 0.0);
+      shift = prepared.origin[i] - out.anchor * step;
       if (f == 1) continue;
     }
     // The interior residual from the line anchor -> key is, by linearity,
     // DST(interior - origin) + shift DST(1) - (key - anchor) DST(ramp).
     out.key =
-        Quantize(prepared_.key_offset[i] + shift, key_step, kBlockDeadZone);
+        Quantize(prepared.key_offset[i] + shift, key_step, kBlockDeadZone);
     const double key_offset = out.key * key_step;
     any |= out.key != 0;
-    const double* interior = prepared_.interior.data() + size_t{1} * i * m;
+    const double* interior = prepared.interior.data() + size_t{1} * i * m;
     for (int k = 0; k < m; ++k) {
       out.coefficients[k] = Quantize(
-          interior[k] + shift * prepared_.ones[k] -
-              key_offset * prepared_.ramp[k],
+          interior[k] + shift * prepared.ones[k] -
+              key_offset * prepared.ramp[k],
           step * CoefficientStepScale(k, m, sample_rate_hz_), kDeadZone);
       if (out.coefficients[k] != 0) out.last = k + 1;
     }
     any |= out.last != 0;
   }
-  prepared_.valid = false;
+  prepared_.reset();
 
   bytes_.clear();
   if (any) {
@@ -347,7 +351,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
                        CoefficientStepScale(k, m, sample_rate_hz_);
     }
     ReconstructBlockChannel(anchor, key, intra, f, dequantized.data(), m, rot,
-                            &basis_, &scratch_, recon->data() + c,
+                            basis_.get(), &scratch_, recon->data() + c,
                             static_cast<int>(recon->cols()));
     history_[i].r1 = (*recon)(f - 1, c);
     history_[i].frames = 1;

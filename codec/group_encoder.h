@@ -19,6 +19,7 @@
 #ifndef MOCAST_CODEC_GROUP_ENCODER_H_
 #define MOCAST_CODEC_GROUP_ENCODER_H_
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -70,13 +71,13 @@ class GroupEncoder {
   std::vector<double> last_original_;  // block: previous block's last input
   std::vector<uint32_t> lossless_prev_;
   std::vector<uint8_t> bytes_;
-  DstBasis basis_;
+  // Shared with trial copies (a cache of fixed matrices).
+  std::shared_ptr<DstBasis> basis_ = std::make_shared<DstBasis>();
   // PrepareBlock's results: per channel the origin (an inter block's
   // anchor, an intra block's wrapped first value), the key's offset from it
   // and the m DST coefficients of the interior minus it; the DSTs of the
   // line's unit ramp (t + 1) / span and of ones.
   struct PreparedBlock {
-    bool valid = false;
     bool intra = false;
     int m = 0;
     std::vector<double> origin;
@@ -85,7 +86,8 @@ class GroupEncoder {
     std::vector<double> interior;  // channels x m
     std::vector<double> ramp;
   };
-  PreparedBlock prepared_;
+  // Null when not prepared; shared, read-only, with trial copies.
+  std::shared_ptr<const PreparedBlock> prepared_;
   std::vector<double> scratch_, coefficients_;
   std::vector<double> predictions_;  // low delay: this frame's predictions
   std::vector<int64_t> levels_;

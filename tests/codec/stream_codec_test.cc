@@ -282,9 +282,9 @@ TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
   }
 }
 
-// Block mode: the mean lands; the per-second rate swings with the intra
-// blocks (a known limitation, see bench/README.md), so only the mean is
-// required here.
+// Block mode: the mean lands; single seconds still swing by more than 25 %
+// (a known limitation, see bench/README.md: 68 of 1160 seconds of the
+// development clips), so only the mean is required here.
 TEST(StreamCodecTest, RateLandsOnTargetBlock) {
   motion::SyntheticSource source(motion::MotionType::kDance, 3);
   const motion::Clip synthetic = source.Generate(30 * 40);
