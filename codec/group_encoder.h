@@ -54,7 +54,8 @@ class GroupEncoder {
   // not depend on the quantizer (unwrapping, the DSTs of the interior), so
   // that trial encodes of one block on copies of this encoder share it. Used
   // by the next EncodeBlock (which computes it itself otherwise); only for
-  // that block.
+  // that block, and at most once per block (it moves the encoder's record of
+  // the last input frame on).
   void PrepareBlock(const motion::FrameMatrix& frames, bool intra);
 
  private:

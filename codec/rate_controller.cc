@@ -129,10 +129,11 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
           inter * (left - intras) + std::max(intra_bits_, 0.0) * intras;
       const double high = (1 + kGuardBand) * budget - second_bits_;
       const double low = (1 - kGuardBand) * budget - second_bits_;
-      // The index i at which the rest costs `bits`: rest 2^(-(i - index_)
-      // / gain) = bits. Only coarser for the upper edge, only finer (and at
-      // most kGuardFinerStep per packet: where almost nothing is coded the
-      // model says little, and a jump would overshoot) for the lower.
+      // The index i at which the rest would cost an edge's bits e, by the
+      // model rest 2^(-(i - index_) / gain) = e. Only coarser for the upper
+      // edge; only finer for the lower, and by at most kGuardFinerStep per
+      // packet (where almost nothing is coded the model says little, and a
+      // jump would overshoot).
       if (high <= 0) {
         index_f_ = kMaxStepIndex;
       } else if (rest > 0) {

@@ -224,24 +224,16 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
   std::array<std::string, kNumJointGroups> payloads;
   // Encodes the block with copies of the group encoders at `index` (or with
   // the encoders themselves when `commit`); returns the packet size.
-  auto encode_at = [&](int index, bool commit,
-                       std::vector<std::unique_ptr<GroupEncoder>>* encoders) {
+  // Codes the block with every group's encoder at `index` (or, if negative,
+  // the group's own index), which becomes their state.
+  auto encode_at = [&](int index) {
     packet.reconstruction.setZero(frames, header_.skeleton.num_channels());
-    encoders->clear();
-    encoders->resize(kNumJointGroups);
     for (int g = 0; g < kNumJointGroups; ++g) {
       if (!groups_[g]) continue;
-      GroupEncoder* encoder = groups_[g].get();
-      if (!commit) {
-        (*encoders)[g] = std::make_unique<GroupEncoder>(*groups_[g]);
-        encoder = (*encoders)[g].get();
-      }
-      encoder->EncodeBlock(input, intra, index >= 0 ? index : StepIndex(g),
-                           &packet.reconstruction, &payloads[g]);
+      groups_[g]->EncodeBlock(input, intra, index >= 0 ? index : StepIndex(g),
+                              &packet.reconstruction, &payloads[g]);
     }
-    return BuildPacket(intra, short_frames, payloads).size();
   };
-  std::vector<std::unique_ptr<GroupEncoder>> trial;
   if (stream_rate_ && config_.fixed_step_index < 0) {
     // A block is known whole before it is coded, so it tries indices around
     // the controller's and keeps the one whose size is nearest the bits
@@ -284,9 +276,9 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
       }
     }
     stream_rate_->SetIndex(best);
-    encode_at(best, true, &trial);
+    encode_at(best);
   } else {
-    encode_at(-1, true, &trial);
+    encode_at(-1);
   }
   packet.packet.first_frame = first;
   packet.packet.num_frames = frames;

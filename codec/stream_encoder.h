@@ -39,8 +39,9 @@ struct EncodedPacket {
 class StreamEncoder {
  public:
   // InvalidArgument for a rate that is not in (0, 2000] Hz, a target that is
-  // not positive (lossy modes), no group with channels selected, or an intra
-  // interval or block duration that is not positive.
+  // not positive (lossy modes without a fixed quantizer), a fixed quantizer
+  // index outside [-1, kMaxStepIndex], no group with channels selected, or
+  // an intra interval or block duration that is not positive.
   static absl::StatusOr<std::unique_ptr<StreamEncoder>> Create(
       const motion::Skeleton& skeleton, double sample_rate_hz,
       const EncoderConfig& config);
