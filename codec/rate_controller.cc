@@ -13,9 +13,13 @@ namespace {
 constexpr double kMinGain = 6.0;
 constexpr double kMaxGain = 64.0;
 // The guard holds each calendar second within this fraction of the target
-// (inside the promised 25 %), and moves towards finer steps by at most this
-// many index units per packet.
+// (inside the promised 25 %), moving the index by at most these many units
+// per packet: a jump in the motion (a clip looping, tracking lost and found)
+// costs one frame many bits, and slamming the quantizer to the coarsest for
+// the rest of the second cost 4 dB PSNR on the bundled clip looped at
+// 16 kbit/s (39.6 instead of 43.9 dB).
 constexpr double kGuardBand = 0.18;
+constexpr double kGuardCoarserStep = 4.0;
 constexpr double kGuardFinerStep = 2.0;
 // Start at a 1 degree step: 180 * 2^((i - 228) / 8) = 1.
 constexpr int kInitialIndex = 168;
@@ -131,13 +135,19 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       const double low = (1 - kGuardBand) * budget - second_bits_;
       // The index i at which the rest would cost an edge's bits e, by the
       // model rest 2^(-(i - index_) / gain) = e. Only coarser for the upper
-      // edge; only finer for the lower, and by at most kGuardFinerStep per
-      // packet (where almost nothing is coded the model says little, and a
-      // jump would overshoot).
-      if (high <= 0) {
-        index_f_ = kMaxStepIndex;
-      } else if (rest > 0) {
-        index_f_ = std::max(index_f_, index_ + gain * std::log2(rest / high));
+      // edge, by at most kGuardCoarserStep per packet; only finer for the
+      // lower, by at most kGuardFinerStep (where almost nothing is coded the
+      // model says little, and a jump would overshoot).
+      {
+        const double coarser = high <= 0 ? static_cast<double>(kMaxStepIndex)
+                               : rest > 0
+                                   ? index_ + gain * std::log2(rest / high)
+                                   : index_f_;
+        if (coarser > index_f_) {
+          index_f_ = std::min(coarser,
+                              std::max(index_f_, static_cast<double>(index_)) +
+                                  kGuardCoarserStep);
+        }
       }
       if (low > 0 && rest > 0) {
         const double finer = index_ + gain * std::log2(rest / low);

@@ -16,8 +16,8 @@
 //  - the guard on the current calendar second: when the bits spent in it
 //    plus what its remaining frames (and any intra packet due in it) would
 //    spend at the current index end outside +-18 % of its budget, the index
-//    moves at once to the one that ends it on that edge (towards finer steps
-//    by at most 2 units per packet).
+//    moves towards the one that ends it on that edge, by at most 4 units
+//    per packet towards coarser steps and 2 towards finer ones.
 // With the guard keeping the seconds, the rate loop can be slow, and a slow
 // loop keeps the quantizer, and with it the quality, steady: the quality
 // for the bits is best at a constant quantizer (measured on the development

@@ -294,6 +294,26 @@ TEST(StreamCodecTest, RateLandsOnTargetBlock) {
   }
 }
 
+// A jump in the input (here the clip played twice: its last frame followed
+// by its first) costs one frame many bits; the rate control pays for it
+// without wrecking the rest of that second, so the clip played twice is
+// coded about as well as once.
+TEST(StreamCodecTest, AJumpInTheMotionDoesNotWreckItsSecond) {
+  const motion::Clip once = BundledClip();
+  motion::Clip twice = once;
+  twice.frames.resize(2 * once.num_frames(), once.num_channels());
+  twice.frames << once.frames, once.frames;
+  auto mse = [](const motion::Clip& clip) {
+    const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, 16000));
+    return (clip.frames - e.reconstruction).array().square().mean();
+  };
+  const double single = mse(once);
+  const double looped = mse(twice);
+  // Measured: 0.94x; with the quantizer slammed to the coarsest for the rest
+  // of the jump's second, 2.5x.
+  EXPECT_LT(looped, 1.5 * single) << looped << " vs " << single;
+}
+
 TEST(StreamCodecTest, UnreachableTargetIsReportedOnce) {
   const motion::Clip clip = BundledClip();
   const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, 20));
