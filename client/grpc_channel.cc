@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <csignal>
+#include <ctime>
 #include <mutex>
 
 #include "absl/strings/str_cat.h"
@@ -9,15 +10,29 @@
 namespace mocast::client {
 namespace {
 
-// sig_atomic_t-sized and lock-free, so the handler may write it.
+// Lock-free, so the handler may write them.
 std::atomic<bool> stop_requested{false};
+std::atomic<int64_t> first_signal_ns{0};
 static_assert(std::atomic<bool>::is_always_lock_free);
+static_assert(std::atomic<int64_t>::is_always_lock_free);
 
 void HandleStopSignal(int signal_number) {
-  stop_requested.store(true);
-  // A second signal of the same kind takes the default action (ends the
-  // process) in case the command is stuck.
+  timespec now;
+  clock_gettime(CLOCK_MONOTONIC, &now);  // async-signal-safe
+  const int64_t ns = int64_t{now.tv_sec} * 1'000'000'000 + now.tv_nsec;
+  int64_t first = 0;
+  if (first_signal_ns.compare_exchange_strong(first, ns)) {
+    stop_requested.store(true);
+    return;
+  }
+  // A signal within a second of the first is the same request delivered
+  // twice: timeout(1), asked to stop, signals its child and then its whole
+  // process group, child included (the demo's ingest died of that). A later
+  // one takes the default action (ends the process) in case the command is
+  // stuck.
+  if (ns - first < 1'000'000'000) return;
   std::signal(signal_number, SIG_DFL);
+  std::raise(signal_number);
 }
 
 }  // namespace

@@ -56,7 +56,9 @@ int64_t WallMicros();
 
 // Installs handlers for SIGINT and SIGTERM that raise the stop flag (once
 // per process; later calls do nothing). A second signal of the same kind
-// while the flag is up ends the process at once.
+// while the flag is up ends the process at once, unless it comes within a
+// second of the first (the same request delivered twice, as timeout(1)
+// does: it signals its child and then its process group).
 void InstallStopSignalHandlers();
 
 // True once SIGINT or SIGTERM arrived after InstallStopSignalHandlers().
