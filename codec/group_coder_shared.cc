@@ -149,7 +149,7 @@ void ReconstructBlockChannel(double anchor, double key, bool intra, int frames,
   // (intra), the key at frames - 1; the m = key - anchor - 1 frames between
   // them are the line plus the inverse DST.
   const int anchor_pos = intra ? 0 : -1;
-  const int span = frames - 1 - anchor_pos;
+  const int span = BlockSpan(frames, intra);
   scratch->assign(std::max(m, 0), 0.0);
   if (m > 0) DstI(coefficients, scratch->data(), m, basis);
   for (int n = 0; n < frames; ++n) {

@@ -178,6 +178,17 @@ inline double CoefficientStepScale(int k, int m, double sample_rate_hz) {
   return 1.0 / CoefficientWeight(k, m, sample_rate_hz);
 }
 
+// Block mode: the frames from a block's anchor to its key (the last frame):
+// the anchor sits at block position -1 for an inter block (the previous
+// block's last reconstruction) and 0 for an intra block. The interior, coded
+// as a DST, is the span - 1 frames between them.
+inline int BlockSpan(int frames, bool intra) {
+  return intra ? frames - 1 : frames;
+}
+inline int BlockInteriorFrames(int frames, bool intra) {
+  return std::max(BlockSpan(frames, intra) - 1, 0);
+}
+
 // Block mode: rebuilds one channel of a block from the decoded anchor A (at
 // block position -1 for an inter block, 0 for an intra block), key K (at the
 // last position) and the dequantized interior DST coefficients (m of them;

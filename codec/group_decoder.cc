@@ -191,9 +191,7 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     for (ChannelHistory& h : history_) h.Reset();
     synchronized_ = true;
   }
-  const int anchor_pos = intra ? 0 : -1;
-  const int span = frames - 1 - anchor_pos;
-  const int m = std::max(span - 1, 0);
+  const int m = BlockInteriorFrames(frames, intra);
   std::vector<int64_t> anchors(n, 0), keys(n, 0);
   std::vector<int32_t> lasts(n, 0);
   std::vector<int64_t> coefficients(static_cast<size_t>(n) * m, 0);

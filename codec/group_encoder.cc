@@ -187,11 +187,8 @@ void GroupEncoder::EncodeLossless(const double* frame, bool intra,
 void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
   const int n = layout_.size();
   const int f = static_cast<int>(frames.rows());
-  // Inter: the anchor is the previous block's last reconstruction, at block
-  // position -1 (span f, m = f - 1 interior frames). Intra: the anchor is the
-  // block's first frame, quantized (span f - 1, m = f - 2).
-  const int span = intra ? f - 1 : f;
-  const int m = std::max(span - 1, 0);
+  const int span = BlockSpan(f, intra);
+  const int m = BlockInteriorFrames(f, intra);
   // A new object: trial copies of this encoder share the previous one.
   auto prepared = std::make_shared<PreparedBlock>();
   prepared->intra = intra;
@@ -258,9 +255,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     models_.Reset();
     for (ChannelHistory& h : history_) h.Reset();
   }
-  const int anchor_pos = intra ? 0 : -1;
-  const int span = f - 1 - anchor_pos;
-  const int m = std::max(span - 1, 0);
+  const int m = BlockInteriorFrames(f, intra);
   struct Coded {
     int64_t anchor = 0, key = 0;
     int32_t last = 0;

@@ -27,6 +27,19 @@ double BitCost(const AdaptiveBit& model, int bit) {
   return CostTable()[p >> 3];
 }
 
+// The bits of magnitude m (class c) below its leading one, with the models
+// both context types share.
+template <typename Context>
+void EncodeMantissa(RangeEncoder& encoder, Context& ctx, int c, uint32_t m) {
+  if (c == 0) return;
+  const int hi = (m >> (c - 1)) & 1;
+  encoder.EncodeBit(ctx.mantissa_hi[c], hi);
+  if (c == 1) return;
+  encoder.EncodeBit(ctx.mantissa_lo[c][hi], (m >> (c - 2)) & 1);
+  if (c == 2) return;
+  encoder.EncodeBypass(m & ((1u << (c - 2)) - 1u), c - 2);
+}
+
 }  // namespace
 
 void EncodeInteger(RangeEncoder& encoder, IntegerContext& ctx, int selector,
@@ -43,13 +56,7 @@ void EncodeInteger(RangeEncoder& encoder, IntegerContext& ctx, int selector,
     encoder.EncodeBit(sel.more[std::min(i, kIntegerClassContexts - 1)], more);
     if (!more) break;
   }
-  if (c == 0) return;
-  const int hi = (m >> (c - 1)) & 1;
-  encoder.EncodeBit(ctx.mantissa_hi[c], hi);
-  if (c == 1) return;
-  encoder.EncodeBit(ctx.mantissa_lo[c][hi], (m >> (c - 2)) & 1);
-  if (c == 2) return;
-  encoder.EncodeBypass(m & ((1u << (c - 2)) - 1u), c - 2);
+  EncodeMantissa(encoder, ctx, c, m);
 }
 
 void EncodeWideInteger(RangeEncoder& encoder, WideIntegerContext& ctx,
@@ -67,13 +74,7 @@ void EncodeWideInteger(RangeEncoder& encoder, WideIntegerContext& ctx,
     encoder.EncodeBit(sel.class_tree[node], b);
     node = 2 * node + b;
   }
-  if (c == 0) return;
-  const int hi = (m >> (c - 1)) & 1;
-  encoder.EncodeBit(ctx.mantissa_hi[c], hi);
-  if (c == 1) return;
-  encoder.EncodeBit(ctx.mantissa_lo[c][hi], (m >> (c - 2)) & 1);
-  if (c == 2) return;
-  encoder.EncodeBypass(m & ((1u << (c - 2)) - 1u), c - 2);
+  EncodeMantissa(encoder, ctx, c, m);
 }
 
 double EstimateIntegerBits(const IntegerContext& ctx, int selector,

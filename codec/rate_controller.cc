@@ -59,6 +59,54 @@ int64_t RateController::FirstFrameOfSecond(int64_t second) const {
   return static_cast<int64_t>(std::ceil(second * sample_rate_hz_ - 1e-9));
 }
 
+void RateController::Guard(int64_t bits, int frames, double inter,
+                           double gain) {
+  const int64_t second = static_cast<int64_t>(
+      std::floor((total_frames_ - frames + 1e-9) / sample_rate_hz_));
+  if (second != second_) {
+    second_ = second;
+    second_bits_ = 0;
+  }
+  second_bits_ += static_cast<double>(bits);
+  const int64_t end = FirstFrameOfSecond(second_ + 1);
+  const int64_t left = end - total_frames_;
+  if (second_ < 1 || left <= 0) return;
+  const double budget = target_bps_ / sample_rate_hz_ *
+                        static_cast<double>(end - FirstFrameOfSecond(second_));
+  // The rest of the second: its predicted frames, and the intra packets due
+  // in it (every frames_per_intra_ frames after the last one).
+  int64_t intras = 0;
+  if (last_intra_frame_ >= 0) {
+    const int64_t after = total_frames_ - last_intra_frame_;  // >= 1
+    const int64_t next = last_intra_frame_ + (after + frames_per_intra_ - 1) /
+                                                 frames_per_intra_ *
+                                                 frames_per_intra_;
+    if (next < end) intras = (end - 1 - next) / frames_per_intra_ + 1;
+  }
+  const double rest =
+      inter * (left - intras) + std::max(intra_bits_, 0.0) * intras;
+  const double high = (1 + kGuardBand) * budget - second_bits_;
+  const double low = (1 - kGuardBand) * budget - second_bits_;
+  // The index i at which the rest would cost an edge's bits e, by the model
+  // rest 2^(-(i - index_) / gain) = e. Only coarser for the upper edge, by at
+  // most kGuardCoarserStep per packet; only finer for the lower, by at most
+  // kGuardFinerStep (where almost nothing is coded the model says little,
+  // and a jump would overshoot).
+  const double coarser = high <= 0  ? static_cast<double>(kMaxStepIndex)
+                         : rest > 0 ? index_ + gain * std::log2(rest / high)
+                                    : index_f_;
+  if (coarser > index_f_) {
+    index_f_ =
+        std::min(coarser, std::max(index_f_, static_cast<double>(index_)) +
+                              kGuardCoarserStep);
+  }
+  if (low > 0 && rest > 0) {
+    const double finer = index_ + gain * std::log2(rest / low);
+    if (finer < index_f_)
+      index_f_ = std::max(finer, index_f_ - kGuardFinerStep);
+  }
+}
+
 void RateController::Update(int64_t bits, int frames, bool intra) {
   if (frames <= 0) return;
   const int coded_at = index_;
@@ -103,60 +151,7 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       std::clamp(8.0 * expected / channels_, kMinGain, kMaxGain);
   index_f_ += gain * std::log2(expected / wanted) *
               std::min(1.0, seconds * warmup / timing_.correct_s);
-  // The guard on the current calendar second: if the rest of it, at the
-  // current rate, would end the second outside the band, move at once to
-  // the index that ends it on the band's edge.
-  {
-    const int64_t second = static_cast<int64_t>(
-        std::floor((total_frames_ - frames + 1e-9) / sample_rate_hz_));
-    if (second != second_) {
-      second_ = second;
-      second_bits_ = 0;
-    }
-    second_bits_ += static_cast<double>(bits);
-    const int64_t end = FirstFrameOfSecond(second_ + 1);
-    const int64_t left = end - total_frames_;
-    if (second_ >= 1 && left > 0) {
-      const double budget =
-          target_per_frame *
-          static_cast<double>(end - FirstFrameOfSecond(second_));
-      // The rest of the second: its predicted frames, and the intra packets
-      // due in it.
-      int64_t intras = 0;
-      if (last_intra_frame_ >= 0) {
-        for (int64_t f = last_intra_frame_ + frames_per_intra_; f < end;
-             f += frames_per_intra_) {
-          intras += f >= total_frames_;
-        }
-      }
-      const double rest =
-          inter * (left - intras) + std::max(intra_bits_, 0.0) * intras;
-      const double high = (1 + kGuardBand) * budget - second_bits_;
-      const double low = (1 - kGuardBand) * budget - second_bits_;
-      // The index i at which the rest would cost an edge's bits e, by the
-      // model rest 2^(-(i - index_) / gain) = e. Only coarser for the upper
-      // edge, by at most kGuardCoarserStep per packet; only finer for the
-      // lower, by at most kGuardFinerStep (where almost nothing is coded the
-      // model says little, and a jump would overshoot).
-      {
-        const double coarser = high <= 0 ? static_cast<double>(kMaxStepIndex)
-                               : rest > 0
-                                   ? index_ + gain * std::log2(rest / high)
-                                   : index_f_;
-        if (coarser > index_f_) {
-          index_f_ = std::min(coarser,
-                              std::max(index_f_, static_cast<double>(index_)) +
-                                  kGuardCoarserStep);
-        }
-      }
-      if (low > 0 && rest > 0) {
-        const double finer = index_ + gain * std::log2(rest / low);
-        if (finer < index_f_) {
-          index_f_ = std::max(finer, index_f_ - kGuardFinerStep);
-        }
-      }
-    }
-  }
+  Guard(bits, frames, inter, gain);
   index_f_ = std::clamp(index_f_, 0.0, static_cast<double>(kMaxStepIndex));
   index_ = static_cast<int>(std::lround(index_f_));
 

@@ -73,6 +73,9 @@ class RateController {
 
  private:
   int64_t FirstFrameOfSecond(int64_t second) const;
+  // The per-second guard (see above), after the rate loop moved index_f_;
+  // `inter` and `gain` are the loop's model.
+  void Guard(int64_t bits, int frames, double inter, double gain);
 
   RateControllerTiming timing_;
   double target_bps_;

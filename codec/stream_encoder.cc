@@ -222,8 +222,6 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
   const motion::FrameMatrix input = block_.topRows(frames);
   const int short_frames = frames == header_.block_frames ? 0 : frames;
   std::array<std::string, kNumJointGroups> payloads;
-  // Encodes the block with copies of the group encoders at `index` (or with
-  // the encoders themselves when `commit`); returns the packet size.
   // Codes the block with every group's encoder at `index` (or, if negative,
   // the group's own index), which becomes their state.
   auto encode_at = [&](int index) {
