@@ -19,8 +19,13 @@ constexpr double kDeadZone = 0.15;
 // development clips, a dead zone there costs more quality than it saves.
 constexpr double kBlockDeadZone = 0.0;
 // Noise feedback: the part of the last reconstruction error added to the
-// next quantizer input, shaping the error spectrum as 1 / (1 - rho z^-1).
-constexpr double kFeedback = 0.6;
+// next quantizer input, shaping the error spectrum as 1 / (1 - rho z^-1)
+// towards low frequencies, which VMSE weighs least (seed eq. 6-15). At 30 Hz
+// rho = 0.8 keeps 93 % of the best weighted-noise gain any shaping filter
+// can have (1.71 of 1.83); measured at a fixed quantizer over the
+// development clips (`codec_rd --quick`, low-delay-cq / P at 45 dB, 30 Hz):
+// 1.387 without feedback, 1.203 at 0.6, 1.173 at 0.8, 1.199 at 0.9.
+constexpr double kFeedback = 0.8;
 
 int64_t Quantize(double u, double step, double dead_zone) {
   const double a = std::abs(u) / step;

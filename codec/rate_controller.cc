@@ -13,24 +13,34 @@ namespace {
 constexpr double kMinGain = 6.0;
 constexpr double kMaxGain = 64.0;
 // The guard holds each calendar second within this fraction of the target
-// (inside the promised 25 %), moving the index by at most these many units
-// per packet: a jump in the motion (a clip looping, tracking lost and found)
-// costs one frame many bits, and slamming the quantizer to the coarsest for
-// the rest of the second cost 4 dB PSNR on the bundled clip looped at
-// 16 kbit/s (39.6 instead of 43.9 dB).
+// (inside the promised 25 %). The index moves by at most these many units
+// per packet (guard or rate loop): a jump in the motion (a clip looping,
+// tracking lost and found) costs one frame many bits, and slamming the
+// quantizer to the coarsest for the rest of the second cost 4 dB PSNR on the
+// bundled clip looped at 16 kbit/s (39.6 instead of 43.9 dB).
 constexpr double kGuardBand = 0.18;
-constexpr double kGuardCoarserStep = 4.0;
-constexpr double kGuardFinerStep = 2.0;
+constexpr double kMaxCoarserStep = 4.0;
+constexpr double kMaxFinerStep = 2.0;
 // Start at a 1 degree step: 180 * 2^((i - 228) / 8) = 1.
 constexpr int kInitialIndex = 168;
+
+// exp2(-delta / gain): how the bits of a packet scale when the index moves
+// by delta units.
+double Scale(double delta, double gain) { return std::exp2(-delta / gain); }
 }  // namespace
 
 RateControllerTiming RateControllerTiming::LowDelay() {
-  return {.average_s = 0.05, .correct_s = 0.3, .drain_s = 2.0};
+  return {.average_s = 0.05,
+          .guard_average_s = 0.05,
+          .correct_s = 0.3,
+          .drain_s = 2.0};
 }
 
 RateControllerTiming RateControllerTiming::Block() {
-  return {.average_s = 0.2, .correct_s = 0.1, .drain_s = 2.0};
+  return {.average_s = 0.2,
+          .guard_average_s = 0.2,
+          .correct_s = 0.1,
+          .drain_s = 2.0};
 }
 
 RateController::RateController(double target_bps, double sample_rate_hz,
@@ -51,7 +61,7 @@ double RateController::measured_bps() const {
 }
 
 void RateController::SetIndex(int index) {
-  index_ = std::clamp(index, 0, kMaxStepIndex);
+  Rescale(std::clamp(index, 0, kMaxStepIndex));
   index_f_ = index_;
 }
 
@@ -59,18 +69,24 @@ int64_t RateController::FirstFrameOfSecond(int64_t second) const {
   return static_cast<int64_t>(std::ceil(second * sample_rate_hz_ - 1e-9));
 }
 
-void RateController::Guard(int64_t bits, int frames, double inter,
-                           double gain) {
-  const int64_t second = static_cast<int64_t>(
-      std::floor((total_frames_ - frames + 1e-9) / sample_rate_hz_));
-  if (second != second_) {
-    second_ = second;
-    second_bits_ = 0;
-  }
-  second_bits_ += static_cast<double>(bits);
+void RateController::Rescale(int index) {
+  const int delta = index - index_;
+  if (delta == 0) return;
+  if (inter_long_ > 0) inter_long_ *= Scale(delta, inter_gain_);
+  if (inter_short_ > 0) inter_short_ *= Scale(delta, inter_gain_);
+  if (intra_bits_ > 0) intra_bits_ *= Scale(delta, IntraGain());
+  index_ = index;
+}
+
+double RateController::IntraGain() const {
+  return std::clamp(8.0 * std::max(intra_bits_, 0.0) / channels_, kMinGain,
+                    kMaxGain);
+}
+
+double RateController::GuardIndex(double index) const {
   const int64_t end = FirstFrameOfSecond(second_ + 1);
   const int64_t left = end - total_frames_;
-  if (second_ < 1 || left <= 0) return;
+  if (second_ < 1 || left <= 0) return index;
   const double budget = target_bps_ / sample_rate_hz_ *
                         static_cast<double>(end - FirstFrameOfSecond(second_));
   // The rest of the second: its predicted frames, and the intra packets due
@@ -83,33 +99,34 @@ void RateController::Guard(int64_t bits, int frames, double inter,
                                                  frames_per_intra_;
     if (next < end) intras = (end - 1 - next) / frames_per_intra_ + 1;
   }
-  const double rest =
-      inter * (left - intras) + std::max(intra_bits_, 0.0) * intras;
+  const double inter = std::max(inter_short_, 0.0);
+  const double intra = std::max(intra_bits_, 0.0);
+  // Bits of the rest at index i (the models are at index_).
+  auto rest = [&](double i) {
+    return inter * (left - intras) * Scale(i - index_, inter_gain_) +
+           intra * intras * Scale(i - index_, IntraGain());
+  };
   const double high = (1 + kGuardBand) * budget - second_bits_;
   const double low = (1 - kGuardBand) * budget - second_bits_;
-  // The index i at which the rest would cost an edge's bits e, by the model
-  // rest 2^(-(i - index_) / gain) = e. Only coarser for the upper edge, by at
-  // most kGuardCoarserStep per packet; only finer for the lower, by at most
-  // kGuardFinerStep (where almost nothing is coded the model says little,
-  // and a jump would overshoot).
-  const double coarser = high <= 0  ? static_cast<double>(kMaxStepIndex)
-                         : rest > 0 ? index_ + gain * std::log2(rest / high)
-                                    : index_f_;
-  if (coarser > index_f_) {
-    index_f_ =
-        std::min(coarser, std::max(index_f_, static_cast<double>(index_)) +
-                              kGuardCoarserStep);
-  }
-  if (low > 0 && rest > 0) {
-    const double finer = index_ + gain * std::log2(rest / low);
-    if (finer < index_f_)
-      index_f_ = std::max(finer, index_f_ - kGuardFinerStep);
-  }
+  if (high <= 0) return kMaxStepIndex;
+  // Bisection on the monotone rest(i) for the edges.
+  auto solve = [&](double edge) {
+    double lo = 0, hi = kMaxStepIndex;  // rest(lo) >= rest(hi)
+    for (int k = 0; k < 30; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (rest(mid) > edge ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
+  };
+  if (rest(index) > high) return solve(high);
+  if (low > 0 && rest(index) < low) return solve(low);
+  return index;
 }
 
 void RateController::Update(int64_t bits, int frames, bool intra) {
   if (frames <= 0) return;
   const int coded_at = index_;
+  const int64_t first_frame = total_frames_;
   if (intra) last_intra_frame_ = total_frames_;
   const bool warming_up = total_frames_ < sample_rate_hz_;
   total_bits_ += bits;
@@ -123,20 +140,29 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   // In the first second adapt three times faster.
   const double warmup = total_frames_ < sample_rate_hz_ ? 3.0 : 1.0;
 
+  const int64_t second =
+      static_cast<int64_t>(std::floor((first_frame + 1e-9) / sample_rate_hz_));
+  if (second != second_) {
+    second_ = second;
+    second_bits_ = 0;
+  }
+  second_bits_ += static_cast<double>(bits);
+
   if (intra) {
     intra_bits_ = intra_bits_ < 0 ? bits : 0.5 * intra_bits_ + 0.5 * bits;
-    if (inter_bits_per_frame_ < 0 && frames > 1) {
-      inter_bits_per_frame_ = static_cast<double>(bits) / frames;
+    if (inter_long_ < 0 && frames > 1) {
+      inter_long_ = inter_short_ = static_cast<double>(bits) / frames;
     }
   } else {
     const double per_frame = static_cast<double>(bits) / frames;
-    const double a = 1.0 - std::exp(-seconds * warmup / timing_.average_s);
-    inter_bits_per_frame_ =
-        inter_bits_per_frame_ < 0
-            ? per_frame
-            : inter_bits_per_frame_ + a * (per_frame - inter_bits_per_frame_);
+    auto average = [&](double* avg, double time_s) {
+      const double a = 1.0 - std::exp(-seconds * warmup / time_s);
+      *avg = *avg < 0 ? per_frame : *avg + a * (per_frame - *avg);
+    };
+    average(&inter_long_, timing_.average_s);
+    average(&inter_short_, timing_.guard_average_s);
   }
-  const double inter = std::max(inter_bits_per_frame_, 0.0);
+  const double inter = std::max(inter_long_, 0.0);
   const double intra_share =
       intra_bits_ < 0 ? 0.0 : intra_bits_ / frames_per_intra_;
   const double expected =
@@ -147,13 +173,17 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
                                        timing_.drain_s),
                  0.25, 4.0);
   wanted_bits_per_frame_ = wanted;
-  const double gain =
-      std::clamp(8.0 * expected / channels_, kMinGain, kMaxGain);
-  index_f_ += gain * std::log2(expected / wanted) *
-              std::min(1.0, seconds * warmup / timing_.correct_s);
-  Guard(bits, frames, inter, gain);
+  inter_gain_ = std::clamp(8.0 * expected / channels_, kMinGain, kMaxGain);
+  // The slow loop: towards the index at which the model spends `wanted`.
+  const double aim = index_ + inter_gain_ * std::log2(expected / wanted);
+  index_f_ +=
+      (aim - index_f_) * std::min(1.0, seconds * warmup / timing_.correct_s);
   index_f_ = std::clamp(index_f_, 0.0, static_cast<double>(kMaxStepIndex));
-  index_ = static_cast<int>(std::lround(index_f_));
+  // The guard bends the slow loop's index for the rest of this second only.
+  double next = GuardIndex(index_f_);
+  next = std::clamp(next, index_ - kMaxFinerStep, index_ + kMaxCoarserStep);
+  next = std::clamp(next, 0.0, static_cast<double>(kMaxStepIndex));
+  Rescale(static_cast<int>(std::lround(next)));
 
   // Out of reach: over 2 s the packets, coded at (or within 4 steps of, as
   // the guard nudges) the coarsest quantizer on average, still spent over

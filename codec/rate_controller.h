@@ -2,27 +2,33 @@
 // bits spent track a target rate: the mean within 5 % and every calendar
 // second (frames [ceil(s fs), ceil((s + 1) fs))) within 25 %. Encoder-only.
 //
-// Model: the coder spends `inter` bits per predicted frame (an average over
-// the last `average_s`) and `intra` bits per intra packet (averaged over
-// intra packets); at the current index the expected rate is their mix at the
-// configured intra interval, and one index unit changes it by 2^(-1/gain),
-// gain = 8 x bits per channel-sample (6..64).
+// Model: at the current index the coder spends `inter` bits per predicted
+// frame (averaged over `average_s`, and over `guard_average_s` for the
+// guard) and `intra` bits per intra packet (averaged over intra packets);
+// the expected rate is their mix at the configured intra interval. One index
+// unit scales the bits by 2^(-1/gain), gain = 8 x bits per channel-sample
+// (6..64; for intra packets from their own bits). When the index moves, the
+// averages are rescaled to the new index by that model, so bits measured at
+// different indices stay comparable.
 //
 // Two loops set the index:
-//  - the rate loop moves a fractional index by the log2 ratio of the
-//    expected rate to the rate wanted, the target corrected by the bits over
-//    or under budget so far (a bucket that drains over `drain_s`, emptied
-//    once after the first second), over `correct_s`;
+//  - the rate loop moves a fractional index towards the index at which the
+//    model spends the rate wanted (the target corrected by the bits over or
+//    under budget so far: a bucket that drains over `drain_s`, emptied once
+//    after the first second), over `correct_s`;
 //  - the guard on the current calendar second: when the bits spent in it
 //    plus what its remaining frames (and any intra packet due in it) would
-//    spend at the current index end outside +-18 % of its budget, the index
-//    moves towards the one that ends it on that edge, by at most 4 units
-//    per packet towards coarser steps and 2 towards finer ones.
-// With the guard keeping the seconds, the rate loop can be slow, and a slow
-// loop keeps the quantizer, and with it the quality, steady: the quality
-// for the bits is best at a constant quantizer (measured on the development
-// clips: the rate at equal VPSNR relative to a fixed quantizer, 1.86x with
-// a 0.1 s loop and no guard, 1.54x with the low-delay timing and the guard).
+//    spend at the rate loop's index end outside +-18 % of its budget, the
+//    packets of the rest of the second use the index that ends it on that
+//    edge instead. The guard bends the index for its second only; the rate
+//    loop's own index is left alone.
+// The index moves by at most 4 units per packet towards coarser steps and 2
+// towards finer ones. With the guard keeping the seconds, the quantizer
+// stays steady: the quality for the bits is best at a constant quantizer
+// (measured on the development clips, `bench/rate_control_loss.py`: the rate
+// at equal VPSNR relative to a fixed quantizer, 1.86x with a 0.1 s loop and
+// no guard, 1.53x with a guard that moved the loop's own index, 1.45x with
+// this one).
 //
 // Not thread-safe.
 #ifndef MOCAST_CODEC_RATE_CONTROLLER_H_
@@ -34,9 +40,10 @@ namespace mocast::codec {
 
 // Time constants of the rate loop, in seconds.
 struct RateControllerTiming {
-  double average_s;  // of the bits per predicted frame
-  double correct_s;  // of the index correction
-  double drain_s;    // of the bucket
+  double average_s;        // of the bits per predicted frame, slow loop
+  double guard_average_s;  // of the same, for the guard's projection
+  double correct_s;        // of the index correction
+  double drain_s;          // of the bucket
 
   // One packet per frame: a slow, steady loop (the guard keeps the seconds).
   static RateControllerTiming LowDelay();
@@ -75,7 +82,12 @@ class RateController {
   int64_t FirstFrameOfSecond(int64_t second) const;
   // The per-second guard (see above), after the rate loop moved index_f_;
   // `inter` and `gain` are the loop's model.
-  void Guard(int64_t bits, int frames, double inter, double gain);
+  // The index for the rest of the second: `index` unless that would end the
+  // second outside the guard band, then the index ending it on the edge.
+  double GuardIndex(double index) const;
+  // Moves index_ to `index`, rescaling the bit models to it.
+  void Rescale(int index);
+  double IntraGain() const;
 
   RateControllerTiming timing_;
   double target_bps_;
@@ -90,7 +102,9 @@ class RateController {
   int64_t second_ = -1;     // calendar second of the last packet
   double second_bits_ = 0;  // bits spent in it so far
   int64_t last_intra_frame_ = -1;
-  double inter_bits_per_frame_ = -1;
+  double inter_long_ = -1;   // bits per predicted frame at index_
+  double inter_short_ = -1;  // the same, averaged over guard_average_s
+  double inter_gain_ = 6.0;  // index units per halving of inter_long_
   double intra_bits_ = -1;
   int64_t total_bits_ = 0;
   int64_t total_frames_ = 0;
