@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 
 #include "codec/integer_encoder.h"
 #include "codec/range_encoder.h"
@@ -26,6 +27,18 @@ constexpr double kBlockDeadZone = 0.0;
 // development clips (`codec_rd --quick`, low-delay-cq / P at 45 dB, 30 Hz):
 // 1.387 without feedback, 1.203 at 0.6, 1.173 at 0.8, 1.199 at 0.9.
 constexpr double kFeedback = 0.8;
+
+// Skipping a group's payload: a predicted frame whose levels sum to at most
+// kSkipTrialLevels is coded, and then dropped (an empty payload: all levels
+// zero) when the squared error it removes, in squared steps, is less than
+// kSkipLambda times its bits (its bytes and a 4-bit length). The payload's
+// own overhead (a range-coder tail of about 3 bits, a length, byte
+// rounding) makes a lone level of 1 cost more than it is worth. Measured
+// with codec_rd --quick (low-delay / P at 45 dB, 30 Hz / native): 1.395 /
+// 1.442 without skipping, 1.364 / 1.397 with; trials of sums up to 4, 8, 16
+// measured worse than 2, lambda 0.1 and 0.4 worse than 0.2.
+constexpr int64_t kSkipTrialLevels = 2;
+constexpr double kSkipLambda = 0.2;
 
 int64_t Quantize(double u, double step, double dead_zone) {
   const double a = std::abs(u) / step;
@@ -62,6 +75,15 @@ void EncodeStep(RangeEncoder& enc, GroupModels& models, bool intra,
   }
   *coded_step = step_index;
 }
+
+// What a skip trial restores.
+struct SkipTrialState {
+  IntegerContext rotation;
+  IntegerContext translation;
+  IntegerContext step_delta;
+  AdaptiveBit step_changed;
+  int coded_step;
+};
 
 }  // namespace
 
@@ -108,6 +130,18 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
     for (ChannelHistory& h : history_) h.Reset();
   }
   bytes_.clear();
+  int64_t level_sum = 0;
+  if (!intra) {
+    for (int i = 0; i < n; ++i) level_sum += LevelMagnitude(levels_[i]);
+  }
+  // A predicted frame of a level or two: is it worth its payload?
+  const bool trial = any && !intra && level_sum <= kSkipTrialLevels;
+  std::optional<SkipTrialState> saved;
+  if (trial) {
+    saved.emplace(SkipTrialState{models_.rotation, models_.translation,
+                                 models_.step_delta, models_.step_changed,
+                                 coded_step_});
+  }
   if (any) {
     RangeEncoder enc(&bytes_);
     EncodeStep(enc, models_, intra, step_index, &coded_step_);
@@ -122,6 +156,33 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
       previous = LevelMagnitude(levels_[i]);
     }
     enc.Finish();
+  }
+  if (trial) {
+    // Distortion saved by coding, in squared steps, against the bits.
+    double saved_d = 0;
+    for (int i = 0; i < n; ++i) {
+      if (levels_[i] == 0) continue;
+      const int c = layout_.channels[i];
+      const bool rot = layout_.rotation[i];
+      const double step = layout_.Step(i, step_index);
+      const double d =
+          (rot ? motion::WrappedDifference(frame[c], predictions_[i])
+               : frame[c] - predictions_[i]) /
+          step;
+      const double e = levels_[i] - d;
+      saved_d += d * d - e * e;
+    }
+    const double bits = 8.0 * bytes_.size() + 4.0;
+    if (saved_d < kSkipLambda * bits) {
+      models_.rotation = saved->rotation;
+      models_.translation = saved->translation;
+      models_.step_delta = saved->step_delta;
+      models_.step_changed = saved->step_changed;
+      coded_step_ = saved->coded_step;
+      std::fill(levels_.begin(), levels_.end(), 0);
+      any = false;
+      bytes_.clear();
+    }
   }
   payload->assign(bytes_.begin(), bytes_.end());
   for (int i = 0; i < n; ++i) {
