@@ -45,8 +45,12 @@ double TranslationUnitsPerDegree(const motion::Skeleton& skeleton) {
 double ChannelHistory::Predict(bool rotation) const {
   if (frames == 0) return 0;
   if (frames == 1) return r1;
-  size_t best = 0;
-  for (size_t b = 1; b < kBetas.size(); ++b) {
+  // Ties go to the largest beta: right after an intra frame (all costs
+  // zero) the velocity predictor is the better guess (codec_rd --quick,
+  // low-delay / P at 45 dB, 30 Hz / native: 1.364 / 1.397 with ties to
+  // beta 0, 1.339 / 1.354 to beta 1).
+  size_t best = kBetas.size() - 1;
+  for (size_t b = best; b-- > 0;) {
     if (cost[b] < cost[best]) best = b;
   }
   const double velocity =

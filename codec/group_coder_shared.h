@@ -44,7 +44,7 @@ double TranslationUnitsPerDegree(const motion::Skeleton& skeleton);
 
 // Low-delay predictor: p = r1 + beta * (r1 - r2) with beta chosen per channel
 // among kBetas by the smallest decayed sum of past |errors| on the
-// reconstruction (so the decoder makes the same choice).
+// reconstruction (so the decoder makes the same choice; ties to the largest).
 inline constexpr std::array<double, 3> kBetas = {0.0, 0.5, 1.0};
 
 struct ChannelHistory {
