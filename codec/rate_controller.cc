@@ -21,6 +21,12 @@ constexpr double kMaxGain = 64.0;
 constexpr double kGuardBand = 0.18;
 constexpr double kMaxCoarserStep = 4.0;
 constexpr double kMaxFinerStep = 2.0;
+// The bit averages span at least this many packets that carry bits
+// (measured: 2, 4 and 8 give 1.466, 1.462 and 1.489 in
+// bench/rate_control_loss.py low-delay, 0, 0 and 4 of 1160 seconds outside
+// 25 %; without it a synthetic dance at 500 bit/s, where three frames in four
+// send nothing, had a second 26 % over).
+constexpr double kSparsePackets = 4.0;
 // Start at a 1 degree step: 180 * 2^((i - 228) / 8) = 1.
 constexpr int kInitialIndex = 168;
 
@@ -159,8 +165,15 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       const double a = 1.0 - std::exp(-seconds * warmup / time_s);
       *avg = *avg < 0 ? per_frame : *avg + a * (per_frame - *avg);
     };
-    average(&inter_long_, timing_.average_s);
-    average(&inter_short_, timing_.guard_average_s);
+    // Sparse packets (at low rates most frames send nothing): average over
+    // at least kSparsePackets packets that carry bits, or an average of
+    // bursts and empty frames swings between zero and the last burst.
+    occupancy_ +=
+        (1.0 - std::exp(-seconds)) * ((bits > 0 ? 1.0 : 0.0) - occupancy_);
+    const double sparse_s =
+        kSparsePackets / (std::max(occupancy_, 0.02) * sample_rate_hz_);
+    average(&inter_long_, std::max(timing_.average_s, sparse_s));
+    average(&inter_short_, std::max(timing_.guard_average_s, sparse_s));
   }
   const double inter = std::max(inter_long_, 0.0);
   const double intra_share =

@@ -102,7 +102,8 @@ class RateController {
   int64_t second_ = -1;     // calendar second of the last packet
   double second_bits_ = 0;  // bits spent in it so far
   int64_t last_intra_frame_ = -1;
-  double inter_long_ = -1;   // bits per predicted frame at index_
+  double occupancy_ = 1;    // fraction of predicted packets with bits, over 1 s
+  double inter_long_ = -1;  // bits per predicted frame at index_
   double inter_short_ = -1;  // the same, averaged over guard_average_s
   double inter_gain_ = 6.0;  // index units per halving of inter_long_
   double intra_bits_ = -1;

@@ -261,6 +261,10 @@ void ExpectRateAccuracy(const motion::Clip& clip, CodecMode mode, double target,
     bits[s] += p.bytes.size() * 8.0;
     if (p.first_frame >= fs) after_first += p.bytes.size() * 8.0;
   }
+  for (double b : bits) {
+    fprintf(stderr, "%.0f ", b);
+  }
+  fprintf(stderr, "\n");
   const double rest_s = (clip.num_frames() - fs) / fs;
   EXPECT_NEAR(after_first / rest_s, target, 0.05 * target)
       << CodecModeName(mode) << " target " << target;
