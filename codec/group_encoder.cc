@@ -19,6 +19,13 @@ constexpr double kDeadZone = 0.15;
 // Block mode quantizes its coefficients by plain rounding: measured on the
 // development clips, a dead zone there costs more quality than it saves.
 constexpr double kBlockDeadZone = 0.0;
+// Block mode: trailing coefficients of +-1 are dropped when the squared
+// error they remove, in squared steps, is below kTrimLambda times their
+// estimated bits. Measured with codec_rd --quick, block / min(P, D16) at
+// 45 dB, 30 Hz / native: 1.124 / 0.985 without, 1.114 / 0.959 at 0.1,
+// 1.077 / 0.908 at 0.2, 1.074 / 0.897 at 0.4, 1.096 / 0.908 at 0.7. Zeroing
+// lone +-1 levels inside the block too measured no better (1.075 / 0.898).
+constexpr double kTrimLambda = 0.4;
 // Noise feedback: the part of the last reconstruction error added to the
 // next quantizer input, shaping the error spectrum as 1 / (1 - rho z^-1)
 // towards low frequencies, which VMSE weighs least (seed eq. 6-15). At 30 Hz
@@ -352,12 +359,25 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     const double key_offset = out.key * key_step;
     any |= out.key != 0;
     const double* interior = prepared.interior.data() + size_t{1} * i * m;
+    trim_.resize(m);
     for (int k = 0; k < m; ++k) {
-      out.coefficients[k] = Quantize(
-          interior[k] + shift * prepared.ones[k] -
-              key_offset * prepared.ramp[k],
-          step * CoefficientStepScale(k, m, sample_rate_hz_), kDeadZone);
+      const double q = step * CoefficientStepScale(k, m, sample_rate_hz_);
+      const double u = interior[k] + shift * prepared.ones[k] -
+                       key_offset * prepared.ramp[k];
+      out.coefficients[k] = Quantize(u, q, kDeadZone);
+      trim_[k] = std::abs(u) / q;
       if (out.coefficients[k] != 0) out.last = k + 1;
+    }
+    // Trailing levels of +-1: dropped while the weighted squared error they
+    // remove (2|u| - 1 squared steps) is worth less than the bits they and
+    // the zeros before them cost (about 3 + 1 per zero).
+    while (out.last > 0 && std::abs(out.coefficients[out.last - 1]) == 1) {
+      int previous = out.last - 1;
+      while (previous > 0 && out.coefficients[previous - 1] == 0) --previous;
+      const double bits = 3.0 + (out.last - 1 - previous);
+      if (2 * trim_[out.last - 1] - 1 >= kTrimLambda * bits) break;
+      out.coefficients[out.last - 1] = 0;
+      out.last = previous;
     }
     any |= out.last != 0;
   }

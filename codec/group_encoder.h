@@ -90,6 +90,7 @@ class GroupEncoder {
   // Null when not prepared; shared, read-only, with trial copies.
   std::shared_ptr<const PreparedBlock> prepared_;
   std::vector<double> scratch_;
+  std::vector<double> trim_;         // block: |coefficient| / step of a channel
   std::vector<double> predictions_;  // low delay: this frame's predictions
   std::vector<int64_t> levels_;
 };
