@@ -142,6 +142,7 @@ GroupLayout::GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
   channels = skeleton.group_channels(g);
   for (int c : channels) {
     rotation.push_back(motion::IsRotation(skeleton.channel(c).type));
+    if (rotation.back()) ++rotations;
   }
 }
 

@@ -159,6 +159,7 @@ struct GroupLayout {
   motion::JointGroup group = motion::JointGroup::kRootTorso;
   std::vector<int> channels;    // frame indices, ascending
   std::vector<bool> rotation;   // per channel of `channels`
+  int rotations = 0;            // how many of them are rotations
   double units_per_degree = 1;  // translation step scale
 
   GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
