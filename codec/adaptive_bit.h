@@ -23,6 +23,18 @@ namespace mocast::codec {
 
 class AdaptiveBit {
  public:
+  AdaptiveBit() = default;
+  // A model starting at P(bit == 0) = p0_256 / 256 (1..255) as if it had
+  // seen `updates` bits (0..kWarmupUpdates): a prior that the data then
+  // overrides at the warm-up rates.
+  static AdaptiveBit WithPrior(int p0_256, int updates) {
+    AdaptiveBit b;
+    b.fast_ = b.slow_ = static_cast<uint16_t>(std::clamp(p0_256, 1, 255) << 8);
+    b.count_ =
+        static_cast<uint16_t>(std::clamp<int>(updates, 0, kWarmupUpdates));
+    return b;
+  }
+
   // Precision of p0(): probabilities are in units of 2^-kProbBits.
   static constexpr int kProbBits = 15;
   static constexpr int kFastShift = 4;

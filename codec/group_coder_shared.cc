@@ -122,6 +122,198 @@ int CoefficientContext(int k) {
   return k < 16 ? 6 : 7;
 }
 
+namespace {
+
+// Priors of the adaptive models, applied at every reset (every intra frame or
+// block): the zero decision and the first four magnitude-class decisions
+// ("class > i") of each of the 8 selectors of 12 contexts. They were
+// measured as the mean state of each model just before its reset (models
+// updated at least 8 times) over `codec_rd --quick` on the development clips
+// (every clip at 30 Hz and its own rate, both modes, the swept rates), and
+// are kept where at least 100 such states were seen. Without them a model
+// restarted at 1/2 every second and relearned; models carried across
+// resets (which would break decoding from an intra frame) measured 3.6 %
+// (low delay) and 6.6 % (block) smaller at 45 dB, the upper bound of what
+// priors can give; these give 2.6 % and 4.2 %. Measured on clips they were
+// not made from (priors from the CMU clips, rates on the Bandai Namco ones,
+// and the other way round): 0.6 % and 2.2 %, 1.6 % and 3.2 % at 45 dB.
+constexpr int kPriorContexts = 12;
+constexpr int kPriorBits = 5;
+// How many observed bits a prior counts as (AdaptiveBit::WithPrior).
+// (codec_rd --quick, low-delay / P and block / min(P, D16) at 45 dB, 30 Hz:
+// 1.313 / 1.026 at 1, 1.302 / 1.029 at 3, 1.309 / 1.033 at 7.)
+constexpr int kPriorUpdates = 3;
+
+// P(bit == 0) x 256 of the zero decision and the first four magnitude-class
+// decisions of each selector, per context; 0: no prior (kept at 1/2).
+constexpr uint8_t kModelPriors[kPriorContexts][kIntegerSelectors][kPriorBits] =
+    {
+        // low-delay rotation residuals
+        {
+            {210, 205, 205, 198, 0},
+            {153, 182, 202, 203, 0},
+            {97, 122, 175, 200, 200},
+            {65, 70, 115, 171, 196},
+            {51, 45, 69, 112, 168},
+            {44, 34, 48, 71, 110},
+            {40, 28, 35, 49, 72},
+            {60, 28, 35, 43, 52},
+        },
+        // low-delay translation residuals
+        {
+            {238, 232, 0, 0, 0},
+            {224, 204, 215, 0, 0},
+            {214, 130, 187, 0, 0},
+            {219, 55, 97, 0, 0},
+            {222, 0, 0, 0, 0},
+            {194, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+        },
+        // block coefficients, class 0
+        {
+            {36, 193, 0, 0, 0},
+            {46, 100, 149, 0, 0},
+            {37, 54, 90, 113, 0},
+            {29, 36, 52, 73, 84},
+            {24, 24, 29, 40, 42},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {20, 20, 21, 23, 24},
+        },
+        // block coefficients, class 1
+        {
+            {0, 0, 0, 0, 0},
+            {84, 136, 0, 0, 0},
+            {53, 82, 117, 0, 0},
+            {35, 45, 67, 101, 0},
+            {25, 29, 37, 41, 49},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+        },
+        // block coefficients, class 2
+        {
+            {101, 0, 0, 0, 0},
+            {55, 100, 153, 0, 0},
+            {38, 53, 82, 120, 0},
+            {29, 35, 51, 66, 0},
+            {27, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+        },
+        // block coefficients, class 3
+        {
+            {0, 0, 0, 0, 0},
+            {79, 125, 0, 0, 0},
+            {46, 68, 107, 0, 0},
+            {31, 40, 59, 82, 0},
+            {22, 30, 39, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+        },
+        // block coefficients, class 4
+        {
+            {139, 169, 0, 0, 0},
+            {82, 134, 173, 0, 0},
+            {46, 66, 102, 148, 0},
+            {33, 40, 57, 74, 91},
+            {26, 30, 41, 51, 48},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+        },
+        // block coefficients, class 5
+        {
+            {79, 127, 176, 0, 0},
+            {49, 104, 160, 167, 0},
+            {37, 56, 91, 126, 168},
+            {29, 38, 55, 74, 90},
+            {25, 28, 38, 54, 66},
+            {25, 23, 36, 42, 67},
+            {20, 24, 23, 30, 0},
+            {0, 0, 0, 0, 0},
+        },
+        // block coefficients, class 6
+        {
+            {84, 143, 187, 0, 0},
+            {51, 121, 177, 172, 0},
+            {37, 62, 110, 152, 178},
+            {29, 41, 64, 88, 110},
+            {25, 31, 46, 72, 88},
+            {24, 26, 40, 52, 78},
+            {21, 20, 22, 32, 52},
+            {0, 0, 0, 0, 0},
+        },
+        // block coefficients, class 7
+        {
+            {89, 158, 198, 185, 0},
+            {66, 144, 201, 202, 199},
+            {46, 78, 124, 175, 201},
+            {34, 51, 86, 114, 134},
+            {25, 35, 58, 92, 120},
+            {22, 28, 42, 64, 88},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+        },
+        // block keys
+        {
+            {166, 93, 66, 63, 67},
+            {103, 133, 0, 0, 0},
+            {49, 58, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {0, 0, 0, 0, 0},
+            {20, 20, 21, 22, 22},
+        },
+        // block significant-coefficient counts
+        {
+            {211, 125, 60, 0, 0},
+            {125, 125, 149, 0, 0},
+            {77, 31, 39, 68, 233},
+            {55, 28, 24, 30, 50},
+            {19, 20, 20, 33, 237},
+            {18, 18, 19, 22, 45},
+            {18, 18, 18, 17, 22},
+            {0, 0, 0, 0, 0},
+        },
+};
+
+void ApplyPriors(IntegerContext& ctx, int context) {
+  for (int s = 0; s < kIntegerSelectors; ++s) {
+    IntegerContext::Selector& sel = ctx.selectors[s];
+    AdaptiveBit* bits[kPriorBits] = {&sel.zero, &sel.more[0], &sel.more[1],
+                                     &sel.more[2], &sel.more[3]};
+    for (int b = 0; b < kPriorBits; ++b) {
+      const int p = kModelPriors[context][s][b];
+      if (p > 0) *bits[b] = AdaptiveBit::WithPrior(p, kPriorUpdates);
+    }
+  }
+}
+
+// The initial state, computed once.
+const GroupModels& InitialModels() {
+  static const GroupModels initial = [] {
+    GroupModels m;
+    ApplyPriors(m.rotation, 0);
+    ApplyPriors(m.translation, 1);
+    for (int k = 0; k < kCoefficientContexts; ++k) {
+      ApplyPriors(m.coefficients[k], 2 + k);
+    }
+    ApplyPriors(m.key, 10);
+    ApplyPriors(m.last, 11);
+    return m;
+  }();
+  return initial;
+}
+
+}  // namespace
+
+void GroupModels::Reset() { *this = InitialModels(); }
+
 uint32_t FloatToOrdered(float v) {
   const uint32_t bits = std::bit_cast<uint32_t>(v);
   return (bits & 0x80000000u) ? ~bits : bits | 0x80000000u;

@@ -136,7 +136,10 @@ struct GroupModels {
   std::array<IntegerContext, kCoefficientContexts> coefficients;
   AdaptiveBit step_changed;
 
-  void Reset() { *this = GroupModels(); }
+  // Back to the initial state: every model at 1/2, except the zero and
+  // first magnitude-class decisions of the residual, coefficient, key and
+  // coefficient-count contexts, which start from priors (kModelPriors).
+  void Reset();
 };
 
 // The context of a low-delay residual: one per group for rotations and one

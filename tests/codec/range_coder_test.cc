@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "codec/adaptive_bit.h"
+#include "codec/group_coder_shared.h"
 #include "codec/range_decoder.h"
 #include "codec/range_encoder.h"
 #include "gmock/gmock.h"
@@ -27,6 +28,40 @@ TEST(AdaptiveBitTest, StartsAtOneHalfAndMovesByHand) {
   // Second update: rate bit_width(2) = 2 -> 49152 + 16384/4 = 53248.
   zero.Update(0);
   EXPECT_EQ(zero.p0(), 26625u);
+}
+
+TEST(AdaptiveBitTest, PriorSetsTheStartAndTheWarmUpByHand) {
+  const AdaptiveBit prior = AdaptiveBit::WithPrior(192, 3);
+  EXPECT_EQ(prior.p0(), 24577u);  // (49152 + 49152) / 4, odd
+  EXPECT_EQ(prior.updates(), 3);
+  // Rate bit_width(3 + 1) = 3: 49152 - 49152/8 = 43008 for both estimates.
+  AdaptiveBit one = prior;
+  one.Update(1);
+  EXPECT_EQ(one.p0(), 21505u);
+  EXPECT_EQ(one.updates(), 4);
+  // Out-of-range arguments are clamped: p to 1..255, updates to 0..63.
+  EXPECT_EQ(AdaptiveBit::WithPrior(0, -1), AdaptiveBit::WithPrior(1, 0));
+  EXPECT_EQ(AdaptiveBit::WithPrior(300, 99).updates(), 63);
+  EXPECT_EQ(AdaptiveBit::WithPrior(300, 99).p0(),
+            AdaptiveBit::WithPrior(255, 63).p0());
+}
+
+TEST(GroupModelsTest, ResetStartsFromThePriors) {
+  GroupModels models;
+  models.Reset();
+  // The most likely zero decision of low-delay rotation residuals after a
+  // zero neighbourhood: a prior, not 1/2; signs and mantissas stay at 1/2.
+  EXPECT_GT(models.rotation.selectors[0].zero.p0(), 16385u + 4096u);
+  EXPECT_EQ(models.rotation.selectors[0].zero.updates(), 3);
+  EXPECT_EQ(models.rotation.selectors[0].sign, AdaptiveBit());
+  EXPECT_EQ(models.rotation.mantissa_hi[3], AdaptiveBit());
+  EXPECT_EQ(models.lossless.selectors[0].zero, AdaptiveBit());
+  // Reset undoes learning.
+  GroupModels learned = models;
+  for (int i = 0; i < 50; ++i) learned.rotation.selectors[0].zero.Update(1);
+  learned.Reset();
+  EXPECT_EQ(learned.rotation.selectors[0].zero,
+            models.rotation.selectors[0].zero);
 }
 
 TEST(AdaptiveBitTest, StaysInsideTheOpenInterval) {
