@@ -432,6 +432,38 @@ TEST(StreamCodecTest, FixedQuantizerNeedsNoTarget) {
   }
 }
 
+// Low delay drops a payload whose one level of 1 removes less error than
+// its bits are worth, and codes a larger change.
+TEST(StreamCodecTest, LowDelayDropsAPayloadNotWorthItsBits) {
+  const motion::Clip bundled = BundledClip();
+  const int channel = 3;  // a rotation of the root
+  ASSERT_TRUE(motion::IsRotation(bundled.skeleton.channel(channel).type));
+  for (double change : {0.8, 3.0}) {
+    motion::Clip still = bundled;
+    still.frames = bundled.frames.topRows(40);
+    for (int f = 0; f < 40; ++f) {
+      still.frames.row(f) = bundled.frames.row(0);
+      if (f >= 10) still.frames(f, channel) += change;
+    }
+    EncoderConfig c = Config(CodecMode::kLowDelay, 0);
+    c.fixed_step_index = IndexForStep(1.0);
+    const Encoded e = Encode(still, c);
+    ASSERT_EQ(e.packets.size(), 40u);
+    for (int f = 1; f < 10; ++f) EXPECT_TRUE(e.packets[f].bytes.empty()) << f;
+    // 0.8 of a step: one level of 1 (0.8 is past the dead zone), dropped.
+    // 3 steps: coded.
+    EXPECT_EQ(e.packets[10].bytes.empty(), change < 1) << change;
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+    // Dropped or not, the error stays within the noise-feedback bound.
+    for (int f = 10; f < 40; ++f) {
+      EXPECT_LT(
+          std::abs(e.reconstruction(f, channel) - still.frames(f, channel)),
+          3.5)
+          << change << " frame " << f;
+    }
+  }
+}
+
 TEST(StreamCodecTest, IndexForStepIsTheNearestStep) {
   EXPECT_EQ(IndexForStep(180), kMaxStepIndex);
   EXPECT_EQ(IndexForStep(1000), kMaxStepIndex);
