@@ -36,17 +36,11 @@ double Scale(double delta, double gain) { return std::exp2(-delta / gain); }
 }  // namespace
 
 RateControllerTiming RateControllerTiming::LowDelay() {
-  return {.average_s = 0.05,
-          .guard_average_s = 0.05,
-          .correct_s = 0.3,
-          .drain_s = 2.0};
+  return {.average_s = 0.05, .correct_s = 0.3, .drain_s = 2.0};
 }
 
 RateControllerTiming RateControllerTiming::Block() {
-  return {.average_s = 0.2,
-          .guard_average_s = 0.2,
-          .correct_s = 0.1,
-          .drain_s = 2.0};
+  return {.average_s = 0.2, .correct_s = 0.1, .drain_s = 2.0};
 }
 
 RateController::RateController(double target_bps, double sample_rate_hz,
@@ -79,7 +73,6 @@ void RateController::Rescale(int index) {
   const int delta = index - index_;
   if (delta == 0) return;
   if (inter_long_ > 0) inter_long_ *= Scale(delta, inter_gain_);
-  if (inter_short_ > 0) inter_short_ *= Scale(delta, inter_gain_);
   if (intra_bits_ > 0) intra_bits_ *= Scale(delta, IntraGain());
   index_ = index;
 }
@@ -105,7 +98,7 @@ double RateController::GuardIndex(double index) const {
                                                  frames_per_intra_;
     if (next < end) intras = (end - 1 - next) / frames_per_intra_ + 1;
   }
-  const double inter = std::max(inter_short_, 0.0);
+  const double inter = std::max(inter_long_, 0.0);
   const double intra = std::max(intra_bits_, 0.0);
   // Bits of the rest at index i (the models are at index_).
   auto rest = [&](double i) {
@@ -157,14 +150,10 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   if (intra) {
     intra_bits_ = intra_bits_ < 0 ? bits : 0.5 * intra_bits_ + 0.5 * bits;
     if (inter_long_ < 0 && frames > 1) {
-      inter_long_ = inter_short_ = static_cast<double>(bits) / frames;
+      inter_long_ = static_cast<double>(bits) / frames;
     }
   } else {
     const double per_frame = static_cast<double>(bits) / frames;
-    auto average = [&](double* avg, double time_s) {
-      const double a = 1.0 - std::exp(-seconds * warmup / time_s);
-      *avg = *avg < 0 ? per_frame : *avg + a * (per_frame - *avg);
-    };
     // Sparse packets (at low rates most frames send nothing): average over
     // at least kSparsePackets packets that carry bits, or an average of
     // bursts and empty frames swings between zero and the last burst.
@@ -172,8 +161,10 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
         (1.0 - std::exp(-seconds)) * ((bits > 0 ? 1.0 : 0.0) - occupancy_);
     const double sparse_s =
         kSparsePackets / (std::max(occupancy_, 0.02) * sample_rate_hz_);
-    average(&inter_long_, std::max(timing_.average_s, sparse_s));
-    average(&inter_short_, std::max(timing_.guard_average_s, sparse_s));
+    const double a = 1.0 - std::exp(-seconds * warmup /
+                                    std::max(timing_.average_s, sparse_s));
+    inter_long_ = inter_long_ < 0 ? per_frame
+                                  : inter_long_ + a * (per_frame - inter_long_);
   }
   const double inter = std::max(inter_long_, 0.0);
   const double intra_share =

@@ -3,8 +3,8 @@
 // second (frames [ceil(s fs), ceil((s + 1) fs))) within 25 %. Encoder-only.
 //
 // Model: at the current index the coder spends `inter` bits per predicted
-// frame (averaged over `average_s`, and over `guard_average_s` for the
-// guard) and `intra` bits per intra packet (averaged over intra packets);
+// frame (averaged over `average_s`, and over at least 4 packets that carry
+// bits) and `intra` bits per intra packet (averaged over intra packets);
 // the expected rate is their mix at the configured intra interval. One index
 // unit scales the bits by 2^(-1/gain), gain = 8 x bits per channel-sample
 // (6..64; for intra packets from their own bits). When the index moves, the
@@ -40,10 +40,9 @@ namespace mocast::codec {
 
 // Time constants of the rate loop, in seconds.
 struct RateControllerTiming {
-  double average_s;        // of the bits per predicted frame, slow loop
-  double guard_average_s;  // of the same, for the guard's projection
-  double correct_s;        // of the index correction
-  double drain_s;          // of the bucket
+  double average_s;  // of the bits per predicted frame
+  double correct_s;  // of the index correction
+  double drain_s;    // of the bucket
 
   // One packet per frame: a slow, steady loop (the guard keeps the seconds).
   static RateControllerTiming LowDelay();
@@ -80,8 +79,6 @@ class RateController {
 
  private:
   int64_t FirstFrameOfSecond(int64_t second) const;
-  // The per-second guard (see above), after the rate loop moved index_f_;
-  // `inter` and `gain` are the loop's model.
   // The index for the rest of the second: `index` unless that would end the
   // second outside the guard band, then the index ending it on the edge.
   double GuardIndex(double index) const;
@@ -104,7 +101,6 @@ class RateController {
   int64_t last_intra_frame_ = -1;
   double occupancy_ = 1;    // fraction of predicted packets with bits, over 1 s
   double inter_long_ = -1;  // bits per predicted frame at index_
-  double inter_short_ = -1;  // the same, averaged over guard_average_s
   double inter_gain_ = 6.0;  // index units per halving of inter_long_
   double intra_bits_ = -1;
   int64_t total_bits_ = 0;

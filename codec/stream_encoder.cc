@@ -241,8 +241,9 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     // the target although a block-mode controller hears back only once per
     // block. Intra blocks too: left at the controller's index they swung
     // their seconds. Measured with bench/rate_control_loss.py block: seconds
-    // outside 25 % 162 of 1160 with inter blocks only, 54 now; rate /
-    // fixed-quantizer rate at equal VPSNR 1.627 then, 1.309 now.
+    // outside 25 % 162 of 1160 with inter blocks only, 54 with intra blocks
+    // too; rate / fixed-quantizer rate at equal VPSNR 1.627 then, 1.309
+    // (28 and 1.298 with the later rate-controller and coding changes).
     const double wanted = stream_rate_->wanted_bits_per_frame() * frames;
     for (auto& group : groups_) {
       if (group) group->PrepareBlock(input, intra);
