@@ -54,6 +54,33 @@ bool ParseDouble(absl::string_view token, double* value) {
   return ec == std::errc() && ptr == end && std::isfinite(*value);
 }
 
+// The sample rate a frame time stands for. BVH files print 1 / rate with a
+// few decimals ("0.0083333" for 120 Hz, "0.016667" for 60 Hz), and 1 / that
+// is a little off the rate (120.0005 Hz): enough to move a frame across a
+// second's boundary (frame 120 at 0.9999996 s) for whoever counts frames per
+// second. So when an integer rate, printed with the token's decimals, gives
+// the token back (|1 / rate - t| <= half a unit in its last decimal), that
+// rate is the one meant, provided the decimals tell it from its neighbours
+// (not "0.03", which 33 and 34 Hz both print); otherwise (29.97 Hz, or a
+// frame time in exponent notation) 1 / t.
+double SampleRateForFrameTime(absl::string_view token, double frame_time) {
+  const double rate = 1.0 / frame_time;
+  const size_t point = token.find('.');
+  if (point == absl::string_view::npos ||
+      token.find_first_not_of("+0123456789.") != absl::string_view::npos) {
+    return rate;
+  }
+  const int decimals = static_cast<int>(token.size() - point - 1);
+  const double rounded = std::round(rate);
+  if (decimals == 0 || rounded < 1) return rate;
+  const double half_unit = 0.5 * std::pow(10.0, -decimals);
+  const bool distinct = 4 * half_unit < 1.0 / rounded - 1.0 / (rounded + 1);
+  return distinct &&
+                 std::abs(1.0 / rounded - frame_time) <= half_unit * (1 + 1e-9)
+             ? rounded
+             : rate;
+}
+
 class Parser {
  public:
   Parser(absl::string_view filename, std::vector<Line> lines)
@@ -115,7 +142,8 @@ class Parser {
                    absl::StrCat("frame time '", lines_[pos_].tokens[2],
                                 "' is not a positive number"));
     }
-    clip.sample_rate_hz = 1.0 / frame_time;
+    clip.sample_rate_hz =
+        SampleRateForFrameTime(lines_[pos_].tokens[2], frame_time);
     ++pos_;
 
     const int64_t present = static_cast<int64_t>(lines_.size() - pos_);

@@ -172,6 +172,35 @@ TEST(BvhTest, MissingFileIsNotFound) {
             absl::StatusCode::kNotFound);
 }
 
+// A frame time printed with a few decimals stands for an integer rate when
+// that rate prints back to it; 1 / t is a little off (120.0005 Hz), which
+// moves frame 120 into second 0 for a per-second count.
+TEST(BvhTest, FrameTimeOfAnIntegerRateReadsAsThatRate) {
+  auto rate = [](const std::string& frame_time) {
+    std::string text(kSmall);
+    const std::string old = "Frame Time: 0.0333333";
+    text.replace(text.find(old), old.size(), "Frame Time: " + frame_time);
+    absl::StatusOr<Clip> clip = ParseBvh(text, "rate.bvh");
+    EXPECT_TRUE(clip.ok()) << clip.status();
+    return clip.ok() ? clip->sample_rate_hz : -1.0;
+  };
+  EXPECT_EQ(rate("0.0333333"), 30.0);
+  EXPECT_EQ(rate("0.0083333"), 120.0);
+  EXPECT_EQ(rate(".0083333"), 120.0);
+  EXPECT_EQ(rate("0.00833333"), 120.0);
+  EXPECT_EQ(rate("0.016667"), 60.0);
+  EXPECT_EQ(rate("0.01"), 100.0);
+  EXPECT_EQ(rate("0.008333333333333333"), 120.0);
+  // Not an integer rate: 29.97 Hz, 1 / 0.0300 = 33.3 Hz.
+  EXPECT_DOUBLE_EQ(rate("0.0333667"), 1 / 0.0333667);
+  EXPECT_NE(rate("0.0333667"), 30.0);
+  EXPECT_DOUBLE_EQ(rate("0.0300"), 1 / 0.03);
+  // Too few decimals to tell 33 Hz from 34 Hz: as written.
+  EXPECT_DOUBLE_EQ(rate("0.03"), 1 / 0.03);
+  // Exponent notation: as written.
+  EXPECT_DOUBLE_EQ(rate("8.3333e-3"), 1 / 8.3333e-3);
+}
+
 TEST(BvhTest, DevelopmentClipCounts) {
   if (testing::DevelopmentClips().empty()) {
     GTEST_SKIP() << "development set " MOCAST_DEV_BVH_DIR " is absent";
