@@ -2,7 +2,7 @@
 """Rate control against a fixed quantizer, on every development clip.
 
 For each clip (at 30 Hz and at its own rate) runs codec_probe at a fixed
-quantizer (indices 132..208 by 4: the constant-quality curve) and at target
+quantizer (indices 96..228 by 4: the constant-quality curve) and at target
 rates, then prints for each target the rate ratio to the fixed-quantizer
 curve at the same stream VPSNR (log-rate interpolation), the VPSNR, the worst
 whole second after the first two against the target and the mean error after
@@ -71,7 +71,7 @@ def main():
         clips = [c for c in clips if any(k in c for k in keep)]
     rates = os.environ.get('RATES', '30,native').split(',')
     targets = os.environ.get('TARGETS', '1500,3000,6000,12000,24000').split(',')
-    fixed = ['q%d' % i for i in range(132, 212, 4)]
+    fixed = ['q%d' % i for i in range(96, 229, 4)]
     logs, outside, seconds, means_out, means = [], 0, 0, 0, 0
     with concurrent.futures.ThreadPoolExecutor(2) as pool:
         jobs = [(c, r, pool.submit(run, c, r, mode, fixed),

@@ -27,8 +27,24 @@ constexpr double kMaxFinerStep = 2.0;
 // 25 %; without it a synthetic dance at 500 bit/s, where three frames in four
 // send nothing, had a second 26 % over).
 constexpr double kSparsePackets = 4.0;
-// Start at a 1 degree step: 180 * 2^((i - 228) / 8) = 1.
-constexpr int kInitialIndex = 168;
+// The first index, from the target's bits per channel-sample b: kBaseIndex
+// (a 1 degree step: 180 * 2^((i - 228) / 8) = 1) at b = 1, kIndexPerDoubling
+// finer per doubling of b. Fitted on fixed-quantizer runs of the development
+// clips (9 clips at 30 Hz and at their own rates, indices 128..208): the
+// median clip spends 1 bit per channel-sample at index 168, and around it a
+// doubling of the bits takes 14 to 18 index units. The clips spread about
+// +-20 units around this line, which the rate loop closes in the first second
+// (from a fixed 168, the high-rate runs spent that second far under target
+// and the short clips lost their VPSNR to it).
+constexpr double kBaseIndex = 168.0;
+constexpr double kIndexPerDoubling = 14.0;
+
+double InitialIndex(double target_bps, double sample_rate_hz, int channels) {
+  const double bits = target_bps / (sample_rate_hz * std::max(channels, 1));
+  if (!(bits > 0) || !std::isfinite(bits)) return kBaseIndex;
+  return std::clamp(kBaseIndex - kIndexPerDoubling * std::log2(bits), 0.0,
+                    static_cast<double>(kMaxStepIndex));
+}
 
 // exp2(-delta / gain): how the bits of a packet scale when the index moves
 // by delta units.
@@ -52,8 +68,8 @@ RateController::RateController(double target_bps, double sample_rate_hz,
       frames_per_intra_(std::max(frames_per_intra, 1)),
       channels_(std::max(channels, 1)),
       wanted_bits_per_frame_(target_bps / sample_rate_hz),
-      index_f_(kInitialIndex),
-      index_(kInitialIndex) {}
+      index_f_(InitialIndex(target_bps, sample_rate_hz, channels)),
+      index_(static_cast<int>(std::lround(index_f_))) {}
 
 double RateController::measured_bps() const {
   return total_frames_ > 0 ? total_bits_ * sample_rate_hz_ / total_frames_

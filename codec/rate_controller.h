@@ -11,6 +11,10 @@
 // averages are rescaled to the new index by that model, so bits measured at
 // different indices stay comparable.
 //
+// The index starts where the target's bits per channel-sample put the
+// median development clip (1 bit at a 1 degree step, 14 index units finer per
+// doubling), and the first second adapts three times faster.
+//
 // Two loops set the index:
 //  - the rate loop moves a fractional index towards the index at which the
 //    model spends the rate wanted (the target corrected by the bits over or
