@@ -235,15 +235,18 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
   if (stream_rate_ && config_.fixed_step_index < 0) {
     // A block is known whole before it is coded, so it tries indices around
     // the controller's and keeps the one whose size is nearest the bits
-    // wanted without going over by more than 10 % (a bisection over +-15
-    // indices: up to 5 size-only trials, stopping once a block spends 95 to
-    // 110 % of the bits wanted). This keeps the rate of the seconds close to
-    // the target although a block-mode controller hears back only once per
-    // block. Intra blocks too: left at the controller's index they swung
-    // their seconds. Measured with bench/rate_control_loss.py block: seconds
-    // outside 25 % 162 of 1160 with inter blocks only, 54 with intra blocks
-    // too; rate / fixed-quantizer rate at equal VPSNR 1.627 then, 1.309
-    // (28 and 1.298 with the later rate-controller and coding changes).
+    // wanted without going over by more than 10 % (steps of 8 indices,
+    // doubled to 16 and 32 while the trials stay on the same side, then
+    // halved down to 1: usually 1 to 5 size-only trials, at most 10; it stops
+    // once a block spends 95 to 110 % of the bits wanted). This keeps the
+    // rate of the seconds close to the target although a block-mode
+    // controller hears back only once per block. Intra blocks too: left at
+    // the controller's index they swung their seconds. Measured with
+    // bench/rate_control_loss.py block: seconds outside 25 % 162 of 1160
+    // with inter blocks only, 54 with intra blocks too, 24 with the search
+    // reaching +-15 indices (still seconds need more), 0 with the doubling
+    // steps; rate / fixed-quantizer rate at equal VPSNR 1.627, 1.309, 1.228,
+    // 1.244.
     const double wanted = stream_rate_->wanted_bits_per_frame() * frames;
     for (auto& group : groups_) {
       if (group) group->PrepareBlock(input, intra);
@@ -261,19 +264,35 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     auto fits = [&](size_t bytes) { return bytes * 8.0 <= 1.1 * wanted; };
     int best = stream_rate_->step_index();
     size_t best_bytes = size_at(best);
-    for (int step : {8, 4, 2, 1}) {
-      // Close enough: at least 95 % of the bits wanted.
-      if (fits(best_bytes) && best_bytes * 8.0 >= 0.95 * wanted) break;
-      const int index = std::clamp(best + (fits(best_bytes) ? -step : step), 0,
-                                   kMaxStepIndex);
-      if (index == best) continue;
+    // Close enough: at most 110 % and at least 95 % of the bits wanted.
+    auto close = [&] {
+      return fits(best_bytes) && best_bytes * 8.0 >= 0.95 * wanted;
+    };
+    // One trial `step` indices towards the bits wanted; true if it landed on
+    // the other side of them (or could not move).
+    auto trial = [&](int step) {
+      const bool under = fits(best_bytes);
+      const int index =
+          std::clamp(best + (under ? -step : step), 0, kMaxStepIndex);
+      if (index == best) return true;
       const size_t bytes = size_at(index);
-      if ((fits(bytes) && (!fits(best_bytes) || bytes > best_bytes)) ||
-          (!fits(bytes) && !fits(best_bytes) && bytes < best_bytes)) {
+      if ((fits(bytes) && (!under || bytes > best_bytes)) ||
+          (!fits(bytes) && !under && bytes < best_bytes)) {
         best = index;
         best_bytes = bytes;
       }
+      return fits(bytes) != under || (under && bytes * 8.0 >= 0.95 * wanted);
+    };
+    // Steps of 8, doubled up to 32 while the trials stay on the same side
+    // (a still block can need a far finer quantizer than the controller's),
+    // then halved.
+    int step = 8;
+    bool crossed = close() || trial(step);
+    while (!crossed && step < 32) {
+      step *= 2;
+      crossed = close() || trial(step);
     }
+    for (step /= 2; step >= 1 && !close(); step /= 2) trial(step);
     stream_rate_->SetIndex(best);
     encode_at(best);
   } else {

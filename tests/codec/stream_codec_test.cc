@@ -261,10 +261,6 @@ void ExpectRateAccuracy(const motion::Clip& clip, CodecMode mode, double target,
     bits[s] += p.bytes.size() * 8.0;
     if (p.first_frame >= fs) after_first += p.bytes.size() * 8.0;
   }
-  for (double b : bits) {
-    fprintf(stderr, "%.0f ", b);
-  }
-  fprintf(stderr, "\n");
   const double rest_s = (clip.num_frames() - fs) / fs;
   EXPECT_NEAR(after_first / rest_s, target, 0.05 * target)
       << CodecModeName(mode) << " target " << target;
@@ -286,15 +282,18 @@ TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
   }
 }
 
-// Block mode: the mean lands; single seconds still swing by more than 25 %
-// (a known limitation, see bench/README.md: 68 of 1160 seconds of the
-// development clips), so only the mean is required here.
+// Block mode too: the mean and every second. The bundled clip ends in a
+// second of almost no motion, which needs a quantizer 20 to 40 index units
+// finer than the rest to spend its bits (the block search used to reach 15).
 TEST(StreamCodecTest, RateLandsOnTargetBlock) {
   motion::SyntheticSource source(motion::MotionType::kDance, 3);
   const motion::Clip synthetic = source.Generate(30 * 40);
-  for (double target : {2000.0, 8000.0, 32000.0}) {
-    ExpectRateAccuracy(synthetic, CodecMode::kBlock, target,
-                       /*per_second=*/false);
+  for (double target : {500.0, 2000.0, 8000.0, 32000.0}) {
+    ExpectRateAccuracy(synthetic, CodecMode::kBlock, target);
+  }
+  const motion::Clip real = motion::Resample(BundledClip(), 30).value();
+  for (double target : {2000.0, 3000.0, 8000.0, 32000.0}) {
+    ExpectRateAccuracy(real, CodecMode::kBlock, target);
   }
 }
 
