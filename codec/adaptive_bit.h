@@ -45,6 +45,16 @@ class AdaptiveBit {
 
   // Learns from one observed bit (0 or 1; any nonzero value counts as 1).
   void Update(int bit) {
+    if (count_ >= kWarmupUpdates) {  // warmed up: the fixed rates
+      if (bit == 0) {
+        fast_ += static_cast<uint16_t>((65536u - fast_) >> kFastShift);
+        slow_ += static_cast<uint16_t>((65536u - slow_) >> kSlowShift);
+      } else {
+        fast_ -= static_cast<uint16_t>(fast_ >> kFastShift);
+        slow_ -= static_cast<uint16_t>(slow_ >> kSlowShift);
+      }
+      return;
+    }
     const int rate = std::bit_width(static_cast<unsigned>(count_) + 1u);
     const int fast_shift = std::min(rate, kFastShift);
     const int slow_shift = std::min(rate, kSlowShift);
@@ -55,7 +65,7 @@ class AdaptiveBit {
       fast_ -= static_cast<uint16_t>(fast_ >> fast_shift);
       slow_ -= static_cast<uint16_t>(slow_ >> slow_shift);
     }
-    if (count_ < kWarmupUpdates) ++count_;
+    ++count_;
   }
 
   // Number of updates seen, saturating at kWarmupUpdates (after which the
