@@ -47,12 +47,16 @@ constexpr double kFeedback = 0.8;
 constexpr int64_t kSkipTrialLevels = 2;
 constexpr double kSkipLambda = 0.2;
 
-int64_t Quantize(double u, double step, double dead_zone) {
-  const double a = std::abs(u) / step;
+// The level of a magnitude `a` in steps.
+int64_t QuantizeMagnitude(double a, double dead_zone) {
   double level = std::floor(a + 0.5 - dead_zone);
   if (level < 0) level = 0;
   level = std::min(level, static_cast<double>(kMaxLevel));
-  const int64_t k = static_cast<int64_t>(level);
+  return static_cast<int64_t>(level);
+}
+
+int64_t Quantize(double u, double step, double dead_zone) {
+  const int64_t k = QuantizeMagnitude(std::abs(u) / step, dead_zone);
   return u < 0 ? -k : k;
 }
 
@@ -276,6 +280,10 @@ void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
   prepared->interior.assign(size_t{1} * n * m, 0.0);
   prepared->ramp.assign(m, 0.0);
   prepared->ones.assign(m, 0.0);
+  prepared->weight.resize(m);
+  for (int k = 0; k < m; ++k) {
+    prepared->weight[k] = 1.0 / CoefficientStepScale(k, m, sample_rate_hz_);
+  }
   scratch_.resize(m);
   if (m > 0) {
     for (int t = 0; t < m; ++t) scratch_[t] = (t + 1.0) / span;
@@ -365,13 +373,16 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     any |= out.key != 0;
     const double* interior = prepared.interior.data() + size_t{1} * i * m;
     trim_.resize(m);
+    // |u| / (step CoefficientStepScale(k)), with one division per channel.
+    const double inverse_step = 1.0 / step;
     for (int k = 0; k < m; ++k) {
-      const double q = step * CoefficientStepScale(k, m, sample_rate_hz_);
       const double u = interior[k] + shift * prepared.ones[k] -
                        key_offset * prepared.ramp[k];
-      out.coefficients[k] = Quantize(u, q, kDeadZone);
-      trim_[k] = std::abs(u) / q;
-      if (out.coefficients[k] != 0) out.last = k + 1;
+      const double a = std::abs(u) * (prepared.weight[k] * inverse_step);
+      const int64_t level = QuantizeMagnitude(a, kDeadZone);
+      out.coefficients[k] = u < 0 ? -level : level;
+      trim_[k] = a;
+      if (level != 0) out.last = k + 1;
     }
     // Trailing levels of +-1: dropped while the weighted squared error they
     // remove (2|u| - 1 squared steps) is worth less than the bits they and

@@ -86,6 +86,7 @@ class GroupEncoder {
     std::vector<double> key_offset;
     std::vector<double> interior;  // channels x m
     std::vector<double> ramp;
+    std::vector<double> weight;  // 1 / CoefficientStepScale(k)
   };
   // Null when not prepared; shared, read-only, with trial copies.
   std::shared_ptr<const PreparedBlock> prepared_;
