@@ -62,7 +62,9 @@ struct EncoderConfig {
   // maps degrees to it), and the rate follows the motion; target_bps and
   // group_target_bps are then ignored. -1: rate control.
   int fixed_step_index = -1;
-  // Block mode: block length in seconds (frames = max(4, floor(rate * s))).
+  // Block mode: the longest block in seconds (at most max(4, floor(rate * s))
+  // frames; every second is cut into the fewest such blocks, of lengths
+  // that differ by at most one: StreamEncoder).
   double block_duration_s = 0.5;
 };
 

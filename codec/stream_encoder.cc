@@ -10,6 +10,57 @@ namespace mocast::codec {
 using motion::JointGroup;
 using motion::kNumJointGroups;
 
+namespace {
+// The longest block EncoderConfig::block_duration_s allows.
+int MaxBlockFrames(double sample_rate_hz, double block_duration_s) {
+  return std::max(4, static_cast<int>(
+                         std::floor(sample_rate_hz * block_duration_s + 1e-9)));
+}
+
+// The first frame of calendar second k (frame n is at n / rate seconds).
+int64_t FirstFrameOfSecond(int64_t k, double sample_rate_hz) {
+  return static_cast<int64_t>(std::ceil(k * sample_rate_hz - 1e-9));
+}
+
+// Block mode cuts every calendar second into the fewest blocks of at most
+// `max_frames` frames, of lengths that differ by at most one, so that no
+// block straddles two seconds: each second's bits are then those of its
+// own blocks, however packets are attributed to seconds (by their first or
+// their last frame). With blocks of a fixed 12 frames at 25 Hz one second in
+// twelve held three block starts and spent 40 to 50 % over the target
+// (bench/rate_control_loss.py block with RATES=25). Blocks longer than a
+// second (block_duration_s over 1) are not cut: fixed blocks then.
+int BlockFramesFrom(int64_t start, double sample_rate_hz, int max_frames) {
+  if (max_frames > std::floor(sample_rate_hz)) return max_frames;
+  int64_t k = static_cast<int64_t>(std::floor(start / sample_rate_hz));
+  while (FirstFrameOfSecond(k + 1, sample_rate_hz) <= start) ++k;
+  while (k > 0 && FirstFrameOfSecond(k, sample_rate_hz) > start) --k;
+  const int64_t first = FirstFrameOfSecond(k, sample_rate_hz);
+  const int64_t length = FirstFrameOfSecond(k + 1, sample_rate_hz) - first;
+  const int64_t blocks = (length + max_frames - 1) / max_frames;
+  // The cuts are at first + j * length / blocks; the next one after start.
+  for (int64_t j = 1; j <= blocks; ++j) {
+    const int64_t cut = first + j * length / blocks;
+    if (cut > start) return static_cast<int>(cut - start);
+  }
+  return max_frames;  // not reached: the last cut starts the next second
+}
+
+// The longest block BlockFramesFrom makes: header().block_frames.
+int LongestBlock(double sample_rate_hz, int max_frames) {
+  if (max_frames > std::floor(sample_rate_hz)) return max_frames;
+  int longest = 1;
+  for (double seconds_frames :
+       {std::floor(sample_rate_hz), std::ceil(sample_rate_hz)}) {
+    const auto length = static_cast<int64_t>(seconds_frames);
+    const int64_t blocks = (length + max_frames - 1) / max_frames;
+    longest =
+        std::max(longest, static_cast<int>((length + blocks - 1) / blocks));
+  }
+  return longest;
+}
+}  // namespace
+
 absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
     const motion::Skeleton& skeleton, double sample_rate_hz,
     const EncoderConfig& config) {
@@ -48,8 +99,9 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
   header.mode = config.mode;
   header.block_frames =
       config.mode == CodecMode::kBlock
-          ? std::max(4, static_cast<int>(std::floor(
-                            sample_rate_hz * config.block_duration_s + 1e-9)))
+          ? LongestBlock(
+                sample_rate_hz,
+                MaxBlockFrames(sample_rate_hz, config.block_duration_s))
           : 1;
   header.groups = 0;
   for (JointGroup g : motion::kAllJointGroups) {
@@ -177,11 +229,16 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
     }
   }
   if (header_.mode == CodecMode::kBlock) {
+    if (block_fill_ == 0) {
+      block_target_ = BlockFramesFrom(
+          frames_in_, header_.sample_rate_hz,
+          MaxBlockFrames(header_.sample_rate_hz, config_.block_duration_s));
+    }
     block_.row(block_fill_) =
         Eigen::Map<const Eigen::RowVectorXd>(frame.data(), channels);
     ++block_fill_;
     ++frames_in_;
-    if (block_fill_ == header_.block_frames) EmitBlock(out);
+    if (block_fill_ == block_target_) EmitBlock(out);
     return absl::OkStatus();
   }
 

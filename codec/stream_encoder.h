@@ -4,8 +4,11 @@
 // maximises the pooled VPSNR) or per group.
 //
 // Low-delay and lossless modes emit one packet per frame, when the frame
-// arrives. Block mode emits one packet per block of header().block_frames
-// frames, when the block's last frame arrives (Flush() emits a partial one).
+// arrives. Block mode emits one packet per block, when the block's last frame
+// arrives (Flush() emits a partial one): each calendar second is cut into the
+// fewest blocks of at most block_duration_s, of lengths that differ by at
+// most one (15 + 15 frames at 30 Hz, 9 + 8 + 8 at 25 Hz), so that no block
+// straddles two seconds; header().block_frames is the longest.
 // Packets carry their frames' reconstruction: exactly what StreamDecoder
 // (codec/stream_decoder.h) will output, for quality measurement without a
 // second decode.
@@ -96,6 +99,7 @@ class StreamEncoder {
   bool intra_requested_ = true;
   motion::FrameMatrix block_;  // pending frames of the current block
   int block_fill_ = 0;
+  int block_target_ = 0;  // frames of the current block (BlockFramesFrom)
   int64_t total_bytes_ = 0;
   static constexpr int kNoWarning = -2;
   static constexpr int kStreamWarning = -1;

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <random>
 #include <sstream>
 
@@ -294,6 +295,65 @@ TEST(StreamCodecTest, RateLandsOnTargetBlock) {
   const motion::Clip real = motion::Resample(BundledClip(), 30).value();
   for (double target : {2000.0, 3000.0, 8000.0, 32000.0}) {
     ExpectRateAccuracy(real, CodecMode::kBlock, target);
+  }
+}
+
+// Block mode cuts every calendar second into the fewest blocks of at most
+// 0.5 s, of lengths that differ by at most one, so that no block straddles
+// two seconds. With fixed 12-frame blocks at 25 Hz one second in twelve held
+// three block starts and spent 40 to 50 % over the target.
+TEST(StreamCodecTest, BlocksNeverStraddleASecond) {
+  const motion::Clip bundled = BundledClip();
+  struct Case {
+    double rate;
+    int longest;     // header().block_frames
+    int per_second;  // blocks in a whole second
+  };
+  for (const Case c : {Case{25, 9, 3}, Case{29.97, 10, 3}, Case{30, 15, 2},
+                       Case{24, 12, 2}, Case{120, 60, 2}, Case{7, 4, 2}}) {
+    SCOPED_TRACE(c.rate);
+    const motion::Clip clip = motion::Resample(bundled, c.rate).value();
+    const Encoded e = Encode(clip, Config(CodecMode::kBlock, 4000));
+    EXPECT_EQ(e.header.block_frames, c.longest);
+    ASSERT_FALSE(e.packets.empty());
+    std::map<int64_t, std::vector<int>> seconds;  // block lengths
+    int64_t next = 0;
+    for (const Packet& p : e.packets) {
+      EXPECT_EQ(p.first_frame, next);
+      next = p.first_frame + p.num_frames;
+      EXPECT_LE(p.num_frames, c.longest);
+      const auto second = [&](int64_t frame) {
+        return static_cast<int64_t>(std::floor(frame / c.rate + 1e-9));
+      };
+      EXPECT_EQ(second(p.first_frame), second(next - 1))
+          << "frames " << p.first_frame << ".." << next - 1;
+      seconds[second(p.first_frame)].push_back(p.num_frames);
+    }
+    EXPECT_EQ(next, clip.num_frames());
+    // Whole seconds (the last may be cut by the end of the clip).
+    for (auto it = seconds.begin(); std::next(it) != seconds.end(); ++it) {
+      const std::vector<int>& lengths = it->second;
+      EXPECT_EQ(static_cast<int>(lengths.size()), c.per_second)
+          << "second " << it->first;
+      EXPECT_LE(*std::max_element(lengths.begin(), lengths.end()) -
+                    *std::min_element(lengths.begin(), lengths.end()),
+                1)
+          << "second " << it->first;
+    }
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+  }
+  // Blocks over a second are not cut.
+  EncoderConfig two_seconds = Config(CodecMode::kBlock, 4000);
+  two_seconds.block_duration_s = 2;
+  const Encoded e = Encode(bundled, two_seconds);
+  EXPECT_EQ(e.header.block_frames, 240);
+  EXPECT_EQ(e.packets[0].num_frames, 240);
+}
+
+TEST(StreamCodecTest, RateLandsOnTargetBlockAtAnOddRate) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 25).value();
+  for (double target : {2000.0, 8000.0}) {
+    ExpectRateAccuracy(clip, CodecMode::kBlock, target);
   }
 }
 
