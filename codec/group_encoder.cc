@@ -114,12 +114,23 @@ GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
 
 void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
                                double* recon, std::string* payload) {
+  CodeFrame(frame, intra, step_index, /*skip=*/false, recon, payload);
+}
+
+void GroupEncoder::SkipFrame(const double* frame, double* recon) {
+  std::string empty;
+  CodeFrame(frame, /*intra=*/false, coded_step_, /*skip=*/true, recon, &empty);
+}
+
+void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
+                             bool skip, double* recon, std::string* payload) {
   payload->clear();
   if (layout_.size() == 0) return;
   if (mode_ == CodecMode::kLossless) {
     EncodeLossless(frame, intra, recon, payload);
     return;
   }
+  skip = skip && !intra;
   step_index = std::clamp(step_index, 0, kMaxStepIndex);
   const int n = layout_.size();
   bool any = intra;
@@ -134,7 +145,8 @@ void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
       const double p = predictions_[i] = history_[i].Predict(rot);
       const double d =
           rot ? motion::WrappedDifference(frame[c], p) : frame[c] - p;
-      levels_[i] = Quantize(d + kFeedback * feedback_[i], step, kDeadZone);
+      levels_[i] =
+          skip ? 0 : Quantize(d + kFeedback * feedback_[i], step, kDeadZone);
       any |= levels_[i] != 0;
     }
   }

@@ -42,6 +42,9 @@ class GroupEncoder {
   // reconstruction into the same channels of `recon` and replaces *payload.
   void EncodeFrame(const double* frame, bool intra, int step_index,
                    double* recon, std::string* payload);
+  // Low-delay mode, a predicted frame: sends nothing (an empty payload); the
+  // reconstruction is the prediction, as the decoder's is.
+  void SkipFrame(const double* frame, double* recon);
 
   // Block mode: codes frames.rows() frames (at most the stream's block
   // length) as one block. With recon null only *payload is made (for a
@@ -59,6 +62,8 @@ class GroupEncoder {
   void PrepareBlock(const motion::FrameMatrix& frames, bool intra);
 
  private:
+  void CodeFrame(const double* frame, bool intra, int step_index, bool skip,
+                 double* recon, std::string* payload);
   void EncodeLossless(const double* frame, bool intra, double* recon,
                       std::string* payload);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "codec/group_coder_shared.h"
 
@@ -20,7 +21,18 @@ constexpr double kMaxGain = 64.0;
 // bundled clip looped at 16 kbit/s (39.6 instead of 43.9 dB).
 constexpr double kGuardBand = 0.18;
 constexpr double kMaxCoarserStep = 4.0;
-constexpr double kMaxFinerStep = 2.0;
+constexpr double kMaxFinerStep = 3.0;
+// The speed limit gives way when even at full speed the second would end
+// outside this band. Without it, at 24 and 25 Hz (fewer packets to turn a
+// second around in) a burst late in a second, or a second that began at a
+// coarse index after a busy one, ended 26 to 29 % off (10 of 2900 seconds
+// of bench/rate_control_loss.py low-delay at RATES=24,25,30,60,native; 0
+// with it and the finer limit raised from 2 to 3, whose rate / fixed-
+// quantizer rate went 1.341 -> 1.352).
+constexpr double kRescueBand = 0.22;
+// The low-delay encoder recodes a predicted packet coarser rather than end
+// its second beyond this.
+constexpr double kCapBand = 0.23;
 // The bit averages span at least this many packets that carry bits
 // (measured: 2, 4 and 8 give 1.466, 1.462 and 1.489 in
 // bench/rate_control_loss.py low-delay, 0, 0 and 4 of 1160 seconds outside
@@ -52,11 +64,11 @@ double Scale(double delta, double gain) { return std::exp2(-delta / gain); }
 }  // namespace
 
 RateControllerTiming RateControllerTiming::LowDelay() {
-  return {.average_s = 0.05, .correct_s = 0.3, .drain_s = 2.0};
+  return {.average_s = 0.05, .correct_s = 0.3, .drain_s = 2.0, .rescue = true};
 }
 
 RateControllerTiming RateControllerTiming::Block() {
-  return {.average_s = 0.2, .correct_s = 0.1, .drain_s = 2.0};
+  return {.average_s = 0.2, .correct_s = 0.1, .drain_s = 2.0, .rescue = false};
 }
 
 RateController::RateController(double target_bps, double sample_rate_hz,
@@ -74,6 +86,21 @@ RateController::RateController(double target_bps, double sample_rate_hz,
 double RateController::measured_bps() const {
   return total_frames_ > 0 ? total_bits_ * sample_rate_hz_ / total_frames_
                            : 0.0;
+}
+
+double RateController::CapBits(int64_t frame) const {
+  const int64_t second =
+      static_cast<int64_t>(std::floor((frame + 1e-9) / sample_rate_hz_));
+  if (second < 1) return std::numeric_limits<double>::infinity();
+  const double budget = target_bps_ / sample_rate_hz_ *
+                        static_cast<double>(FirstFrameOfSecond(second + 1) -
+                                            FirstFrameOfSecond(second));
+  const double spent = second == second_ ? second_bits_ : 0.0;
+  return (1 + kCapBand) * budget - spent;
+}
+
+void RateController::CodeNextAt(int index) {
+  Rescale(std::clamp(index, 0, kMaxStepIndex));
 }
 
 void RateController::SetIndex(int index) {
@@ -98,43 +125,96 @@ double RateController::IntraGain() const {
                     kMaxGain);
 }
 
-double RateController::GuardIndex(double index) const {
+bool RateController::RestOfSecond(SecondRest* rest) const {
   const int64_t end = FirstFrameOfSecond(second_ + 1);
   const int64_t left = end - total_frames_;
-  if (second_ < 1 || left <= 0) return index;
-  const double budget = target_bps_ / sample_rate_hz_ *
-                        static_cast<double>(end - FirstFrameOfSecond(second_));
-  // The rest of the second: its predicted frames, and the intra packets due
-  // in it (every frames_per_intra_ frames after the last one).
-  int64_t intras = 0;
+  if (second_ < 1 || left <= 0) return false;
+  rest->frames = left;
+  rest->budget = target_bps_ / sample_rate_hz_ *
+                 static_cast<double>(end - FirstFrameOfSecond(second_));
+  // The intra packets due in it (every frames_per_intra_ frames after the
+  // last one).
+  rest->intras = 0;
   if (last_intra_frame_ >= 0) {
     const int64_t after = total_frames_ - last_intra_frame_;  // >= 1
     const int64_t next = last_intra_frame_ + (after + frames_per_intra_ - 1) /
                                                  frames_per_intra_ *
                                                  frames_per_intra_;
-    if (next < end) intras = (end - 1 - next) / frames_per_intra_ + 1;
+    if (next < end) rest->intras = (end - 1 - next) / frames_per_intra_ + 1;
   }
-  const double inter = std::max(inter_long_, 0.0);
-  const double intra = std::max(intra_bits_, 0.0);
-  // Bits of the rest at index i (the models are at index_).
-  auto rest = [&](double i) {
-    return inter * (left - intras) * Scale(i - index_, inter_gain_) +
-           intra * intras * Scale(i - index_, IntraGain());
-  };
-  const double high = (1 + kGuardBand) * budget - second_bits_;
-  const double low = (1 - kGuardBand) * budget - second_bits_;
+  return true;
+}
+
+double RateController::RestBits(const SecondRest& rest, double index) const {
+  // The models are at index_.
+  return std::max(inter_long_, 0.0) *
+             static_cast<double>(rest.frames - rest.intras) *
+             Scale(index - index_, inter_gain_) +
+         std::max(intra_bits_, 0.0) * static_cast<double>(rest.intras) *
+             Scale(index - index_, IntraGain());
+}
+
+double RateController::RampedRestBits(const SecondRest& rest,
+                                      double per_packet) const {
+  // One packet per frame (low delay). The index of packet k (1..frames) is
+  // index_ + k * per_packet until it reaches the end of the range: a geometric
+  // series, then a constant.
+  const int64_t packets = rest.frames;  // one frame each
+  const double limit = per_packet > 0 ? kMaxStepIndex : 0.0;
+  const double room = std::abs(limit - index_);
+  const int64_t ramp = std::min<int64_t>(
+      packets, static_cast<int64_t>(std::floor(room / std::abs(per_packet))));
+  const double r = Scale(per_packet, inter_gain_);
+  double inter =
+      r == 1.0 ? static_cast<double>(ramp)
+               : r * (1 - std::pow(r, static_cast<double>(ramp))) / (1 - r);
+  inter +=
+      static_cast<double>(packets - ramp) * Scale(limit - index_, inter_gain_);
+  const double first =
+      std::clamp(index_ + per_packet, 0.0, static_cast<double>(kMaxStepIndex));
+  // The intra packets, where they fall, are not known to the frame: the
+  // predicted frames take the mean scale, an intra packet the first one.
+  return std::max(inter_long_, 0.0) * inter *
+             static_cast<double>(rest.frames - rest.intras) /
+             static_cast<double>(rest.frames) +
+         std::max(intra_bits_, 0.0) * static_cast<double>(rest.intras) *
+             Scale(first - index_, IntraGain());
+}
+
+double RateController::IndexForRestBits(const SecondRest& rest,
+                                        double bits) const {
+  double lo = 0, hi = kMaxStepIndex;  // RestBits(lo) >= RestBits(hi)
+  for (int k = 0; k < 30; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (RestBits(rest, mid) > bits ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+double RateController::GuardIndex(double index) const {
+  SecondRest rest;
+  if (!RestOfSecond(&rest)) return index;
+  const double high = (1 + kGuardBand) * rest.budget - second_bits_;
+  const double low = (1 - kGuardBand) * rest.budget - second_bits_;
   if (high <= 0) return kMaxStepIndex;
-  // Bisection on the monotone rest(i) for the edges.
-  auto solve = [&](double edge) {
-    double lo = 0, hi = kMaxStepIndex;  // rest(lo) >= rest(hi)
-    for (int k = 0; k < 30; ++k) {
-      const double mid = 0.5 * (lo + hi);
-      (rest(mid) > edge ? lo : hi) = mid;
-    }
-    return 0.5 * (lo + hi);
-  };
-  if (rest(index) > high) return solve(high);
-  if (low > 0 && rest(index) < low) return solve(low);
+  if (RestBits(rest, index) > high) return IndexForRestBits(rest, high);
+  if (low > 0 && RestBits(rest, index) < low) {
+    return IndexForRestBits(rest, low);
+  }
+  return index;
+}
+
+double RateController::RescueIndex(double index) const {
+  SecondRest rest;
+  if (!RestOfSecond(&rest)) return index;
+  const double high = (1 + kRescueBand) * rest.budget - second_bits_;
+  const double low = (1 - kRescueBand) * rest.budget - second_bits_;
+  if (RampedRestBits(rest, kMaxCoarserStep) > high) {
+    return std::max(index, IndexForRestBits(rest, std::max(high, 0.0)));
+  }
+  if (low > 0 && RampedRestBits(rest, -kMaxFinerStep) < low) {
+    return std::min(index, IndexForRestBits(rest, low));
+  }
   return index;
 }
 
@@ -202,6 +282,7 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   // The guard bends the slow loop's index for the rest of this second only.
   double next = GuardIndex(index_f_);
   next = std::clamp(next, index_ - kMaxFinerStep, index_ + kMaxCoarserStep);
+  if (timing_.rescue) next = RescueIndex(next);
   next = std::clamp(next, 0.0, static_cast<double>(kMaxStepIndex));
   Rescale(static_cast<int>(std::lround(next)));
 

@@ -26,13 +26,14 @@
 //    packets of the rest of the second use the index that ends it on that
 //    edge instead. The guard bends the index for its second only; the rate
 //    loop's own index is left alone.
-// The index moves by at most 4 units per packet towards coarser steps and 2
-// towards finer ones. With the guard keeping the seconds, the quantizer
-// stays steady: the quality for the bits is best at a constant quantizer
-// (measured on the development clips, `bench/rate_control_loss.py`: the rate
-// at equal VPSNR relative to a fixed quantizer, 1.86x with a 0.1 s loop and
-// no guard, 1.53x with a guard that moved the loop's own index, 1.45x with
-// this one).
+// The index moves by at most 4 units per packet towards coarser steps and 3
+// towards finer ones, unless even at that speed the second would end outside
+// +-22 %: then it jumps to the index that ends it on that edge. With the guard
+// keeping the seconds, the quantizer stays steady: the quality for the bits is
+// best at a constant quantizer (measured on the development clips,
+// `bench/rate_control_loss.py`: the rate at equal VPSNR relative to a fixed
+// quantizer, 1.86x with a 0.1 s loop and no guard, 1.53x with a guard that
+// moved the loop's own index, 1.45x with this one).
 //
 // Not thread-safe.
 #ifndef MOCAST_CODEC_RATE_CONTROLLER_H_
@@ -47,6 +48,10 @@ struct RateControllerTiming {
   double average_s;  // of the bits per predicted frame
   double correct_s;  // of the index correction
   double drain_s;    // of the bucket
+  // Whether the index may jump past its speed limit to save a second
+  // (RescueIndex: reasoned for one packet per frame; block mode has its
+  // block search, and a block at 120 Hz ended a second 34 % under with it).
+  bool rescue;
 
   // One packet per frame: a slow, steady loop (the guard keeps the seconds).
   static RateControllerTiming LowDelay();
@@ -73,6 +78,16 @@ class RateController {
   double wanted_bits_per_frame() const { return wanted_bits_per_frame_; }
   // Overrides the index (after such a trial); Update() continues from it.
   void SetIndex(int index);
+  // The bits the packet starting at `frame` may spend without taking its
+  // calendar second over the cap (+23 %, inside the promised 25 %), counting
+  // what the second has spent; infinity in the first second, which holds no
+  // promise.
+  double CapBits(int64_t frame) const;
+  // The next packet is coded at `index` instead of step_index() (a packet
+  // that would have broken the cap): Update() accounts its bits there and
+  // the index returns from there at its speed limit. The rate loop's own
+  // index is left alone.
+  void CodeNextAt(int index);
 
   // True when packets coded at (or, as the guard nudges, within 4 units of)
   // the coarsest quantizer on average over 2 s still spent over 5 % more
@@ -83,9 +98,27 @@ class RateController {
 
  private:
   int64_t FirstFrameOfSecond(int64_t second) const;
+  // The rest of the current calendar second, if there is one to guard.
+  struct SecondRest {
+    int64_t frames;  // frames left in it
+    int64_t intras;  // intra packets due among them
+    double budget;   // bits of the whole second at the target
+  };
+  bool RestOfSecond(SecondRest* rest) const;
+  // Bits of the rest at a constant index, and with the index moving from
+  // index_ by `per_packet` units each packet (its speed limit).
+  double RestBits(const SecondRest& rest, double index) const;
+  double RampedRestBits(const SecondRest& rest, double per_packet) const;
+  // The index at which the rest spends `bits` (bisection; RestBits falls
+  // with the index).
+  double IndexForRestBits(const SecondRest& rest, double bits) const;
   // The index for the rest of the second: `index` unless that would end the
   // second outside the guard band, then the index ending it on the edge.
   double GuardIndex(double index) const;
+  // `index` (already within the speed limit) unless even moving at the
+  // limit from here the second would end beyond the rescue band: then the
+  // index that ends it on that edge, however far.
+  double RescueIndex(double index) const;
   // Moves index_ to `index`, rescaling the bit models to it.
   void Rescale(int index);
   double IntraGain() const;
@@ -103,6 +136,7 @@ class RateController {
   int64_t second_ = -1;     // calendar second of the last packet
   double second_bits_ = 0;  // bits spent in it so far
   int64_t last_intra_frame_ = -1;
+  int packet_frames_ = 1;   // frames of the last packet
   double occupancy_ = 1;    // fraction of predicted packets with bits, over 1 s
   double inter_long_ = -1;  // bits per predicted frame at index_
   double inter_gain_ = 6.0;  // index units per halving of inter_long_

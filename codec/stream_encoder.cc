@@ -250,9 +250,47 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   EncodedPacket packet;
   packet.reconstruction.setZero(1, channels);
   std::array<std::string, kNumJointGroups> payloads;
+  // A predicted packet that would take its second over the cap is coded
+  // coarser (tried on copies, 8 index units at a time). Cheap to check: the
+  // trials run only when the packet could come near the cap.
+  int capped = -1;
+  bool skip = false;
+  if (header_.mode == CodecMode::kLowDelay && stream_rate_ &&
+      config_.fixed_step_index < 0 && !intra) {
+    const double cap = stream_rate_->CapBits(frames_in_);
+    if (cap < 8 * stream_rate_->wanted_bits_per_frame() + 64) {
+      std::vector<double> scratch(channels);
+      auto bits_at = [&](int index) {
+        for (int g = 0; g < kNumJointGroups; ++g) {
+          if (!groups_[g]) continue;
+          GroupEncoder copy(*groups_[g]);
+          copy.EncodeFrame(frame.data(), false, index, scratch.data(),
+                           &payloads[g]);
+        }
+        return BuildPacket(false, 0, payloads).size() * 8.0;
+      };
+      int index = stream_rate_->step_index();
+      double bits = bits_at(index);
+      while (index < kMaxStepIndex && bits > cap) {
+        index = std::min(index + 8, kMaxStepIndex);
+        bits = bits_at(index);
+      }
+      if (index != stream_rate_->step_index()) {
+        capped = index;
+        stream_rate_->CodeNextAt(index);
+      }
+      // Over even at the coarsest quantizer: nothing is sent this frame.
+      skip = bits > cap;
+    }
+  }
   for (int g = 0; g < kNumJointGroups; ++g) {
     if (!groups_[g]) continue;
-    const int step = StepIndex(g);
+    if (skip) {
+      groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
+      payloads[g].clear();
+      continue;
+    }
+    const int step = capped >= 0 ? capped : StepIndex(g);
     groups_[g]->EncodeFrame(frame.data(), intra, step,
                             packet.reconstruction.data(), &payloads[g]);
   }

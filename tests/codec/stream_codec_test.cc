@@ -283,6 +283,20 @@ TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
   }
 }
 
+// At 24 Hz a second has fewer packets to turn around in, and at a few
+// hundred bit/s an intra packet is half a second's bits: without the cap on
+// predicted packets (recoded coarser, or not sent) and the speed limit of
+// the index giving way, the bundled clip had a second 26 % over at 500 bit/s
+// and one 30 % under at 750.
+TEST(StreamCodecTest, RateLandsOnTargetLowDelayAtLowRates) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 24).value();
+  for (double target : {500.0, 750.0}) {
+    ExpectRateAccuracy(clip, CodecMode::kLowDelay, target);
+    const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, target));
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction)) << target;
+  }
+}
+
 // Block mode too: the mean and every second. The bundled clip ends in a
 // second of almost no motion, which needs a quantizer 20 to 40 index units
 // finer than the rest to spend its bits (the block search used to reach 15).
