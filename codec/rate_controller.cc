@@ -286,20 +286,25 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   next = std::clamp(next, 0.0, static_cast<double>(kMaxStepIndex));
   Rescale(static_cast<int>(std::lround(next)));
 
-  // Out of reach: over 2 s the packets, coded at (or within 4 steps of, as
-  // the guard nudges) the coarsest quantizer on average, still spent over
-  // 5 % more than the target.
+  // Out of reach: over windows of 2 s (judged from 1 s on, so that a clip
+  // of 2 or 3 s is judged too), the packets, coded at (or within 4 steps of,
+  // as the guard nudges) the coarsest quantizer on average, still spent
+  // over 5 % more than the target, or at the finest over 5 % less.
   if (!warming_up) {
     window_s_ += seconds;
     window_bits_ += static_cast<double>(bits);
     window_index_s_ += coded_at * seconds;
-    if (window_s_ >= 2.0) {
-      if (window_index_s_ / window_s_ >= kMaxStepIndex - 4 &&
+    if (window_s_ >= 1.0) {
+      const double mean_index = window_index_s_ / window_s_;
+      if (mean_index >= kMaxStepIndex - 4 &&
           window_bits_ > 1.05 * target_bps_ * window_s_) {
-        out_of_reach_ = true;
+        reach_ = Reach::kBelowCoarsest;
       }
-      window_s_ = window_bits_ = window_index_s_ = 0;
+      if (mean_index <= 4 && window_bits_ < 0.95 * target_bps_ * window_s_) {
+        reach_ = Reach::kAboveFinest;
+      }
     }
+    if (window_s_ >= 2.0) window_s_ = window_bits_ = window_index_s_ = 0;
   }
 }
 

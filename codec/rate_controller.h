@@ -89,10 +89,14 @@ class RateController {
   // index is left alone.
   void CodeNextAt(int index);
 
-  // True when packets coded at (or, as the guard nudges, within 4 units of)
-  // the coarsest quantizer on average over 2 s still spent over 5 % more
-  // than the target: the target is out of reach.
-  bool out_of_reach() const { return out_of_reach_; }
+  // Out of reach: packets coded at (or, as the guard nudges, within 4 units
+  // of) the coarsest quantizer on average over 2 s still spent over 5 %
+  // more than the target, or at the finest over 5 % less (float32 input
+  // has only so many bits: the bundled clips at 30 Hz need under 50 kbit/s
+  // at the finest quantizer). The last such window decides.
+  enum class Reach { kWithin, kBelowCoarsest, kAboveFinest };
+  Reach reach() const { return reach_; }
+  bool out_of_reach() const { return reach_ != Reach::kWithin; }
   // The rate spent so far, in bit/s.
   double measured_bps() const;
 
@@ -148,7 +152,7 @@ class RateController {
   double window_s_ = 0;
   double window_bits_ = 0;
   double window_index_s_ = 0;
-  bool out_of_reach_ = false;
+  Reach reach_ = Reach::kWithin;
 };
 
 }  // namespace mocast::codec

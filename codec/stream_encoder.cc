@@ -164,21 +164,22 @@ int StreamEncoder::StepIndex(int group) const {
 }
 
 std::string StreamEncoder::rate_warning() const {
+  const RateController* rate = nullptr;
+  std::string who = "this skeleton";
   if (warning_group_ == kStreamWarning) {
-    return absl::StrFormat(
-        "target %.0f bit/s is below what this skeleton needs at the "
-        "coarsest quantizer; reaching about %.0f bit/s",
-        stream_rate_->target_bps(), stream_rate_->measured_bps());
+    rate = stream_rate_.get();
+  } else if (warning_group_ >= 0) {
+    rate = group_rate_[warning_group_].get();
+    who = absl::StrCat("group ", motion::JointGroupName(
+                                     static_cast<JointGroup>(warning_group_)));
   }
-  if (warning_group_ >= 0) {
-    const RateController& rate = *group_rate_[warning_group_];
-    return absl::StrFormat(
-        "group %s: target %.0f bit/s is below what it needs at the "
-        "coarsest quantizer; reaching about %.0f bit/s",
-        motion::JointGroupName(static_cast<JointGroup>(warning_group_)),
-        rate.target_bps(), rate.measured_bps());
-  }
-  return "";
+  if (rate == nullptr) return "";
+  const bool above = rate->reach() == RateController::Reach::kAboveFinest;
+  return absl::StrFormat(
+      "target %.0f bit/s is %s what %s needs at the %s quantizer; reaching "
+      "about %.0f bit/s",
+      rate->target_bps(), above ? "above" : "below", who,
+      above ? "finest" : "coarsest", rate->measured_bps());
 }
 
 double StreamEncoder::measured_bps() const {

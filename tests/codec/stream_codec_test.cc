@@ -401,6 +401,19 @@ TEST(StreamCodecTest, UnreachableTargetIsReportedOnce) {
   EXPECT_TRUE(ok.warning.empty());
 }
 
+// At the finest quantizer float32 input has only so many bits to send: a
+// target above that is reported like one below the coarsest.
+TEST(StreamCodecTest, TargetAboveTheFinestQuantizerIsReported) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    const Encoded e = Encode(clip, Config(mode, 200000));
+    EXPECT_THAT(e.warning, HasSubstr("target 200000 bit/s is above"))
+        << CodecModeName(mode);
+    EXPECT_THAT(e.warning, HasSubstr("finest quantizer; reaching about"));
+    EXPECT_LT(e.bps, 0.95 * 200000);
+  }
+}
+
 // A joint whose Euler angles flip to the equivalent triple
 // (x + 180, 180 - y, z + 180) halfway, and a yaw that spins through +-180:
 // every decoded frame still puts every joint where the original does.
