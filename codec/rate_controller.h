@@ -27,8 +27,10 @@
 //    edge instead. The guard bends the index for its second only; the rate
 //    loop's own index is left alone.
 // The index moves by at most 4 units per packet towards coarser steps and 3
-// towards finer ones, unless even at that speed the second would end outside
-// +-22 %: then it jumps to the index that ends it on that edge. With the guard
+// towards finer ones, unless (low delay) even at that speed the second would
+// end outside +-22 %: then it jumps to the index that ends it on that edge.
+// Last, the low-delay encoder codes a predicted packet that would take its
+// second over +23 % (CapBits) coarser, or not at all. With the guard
 // keeping the seconds, the quantizer stays steady: the quality for the bits is
 // best at a constant quantizer (measured on the development clips,
 // `bench/rate_control_loss.py`: the rate at equal VPSNR relative to a fixed

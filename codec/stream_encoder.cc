@@ -252,8 +252,9 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   packet.reconstruction.setZero(1, channels);
   std::array<std::string, kNumJointGroups> payloads;
   // A predicted packet that would take its second over the cap is coded
-  // coarser (tried on copies, 8 index units at a time). Cheap to check: the
-  // trials run only when the packet could come near the cap.
+  // coarser (tried on copies, 8, 16, 32... index units coarser: at most 6
+  // trials) or, over even at the coarsest quantizer, not at all. The trials
+  // run only when the packet could come near the cap.
   int capped = -1;
   bool skip = false;
   if (header_.mode == CodecMode::kLowDelay && stream_rate_ &&
@@ -272,15 +273,14 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
       };
       int index = stream_rate_->step_index();
       double bits = bits_at(index);
-      while (index < kMaxStepIndex && bits > cap) {
-        index = std::min(index + 8, kMaxStepIndex);
+      for (int step = 8; index < kMaxStepIndex && bits > cap; step *= 2) {
+        index = std::min(index + step, kMaxStepIndex);
         bits = bits_at(index);
       }
       if (index != stream_rate_->step_index()) {
         capped = index;
         stream_rate_->CodeNextAt(index);
       }
-      // Over even at the coarsest quantizer: nothing is sent this frame.
       skip = bits > cap;
     }
   }
