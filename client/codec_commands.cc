@@ -103,7 +103,7 @@ void AddEncodeCommand(CLI::App& app) {
       "Encode a BVH clip into a .mcs file with the mocast codec at a target "
       "rate; prints the rate reached (every packet byte) and the stream PSNR "
       "and VPSNR of the reconstruction.");
-  static std::string in, out, mode = "low-delay", groups = "all";
+  static std::string in, out, mode = "low-delay", groups = "all", group_rates;
   static double rate = 4000, intra_s = 1.0, step = 0;
   cmd->add_option("IN", in, "BVH file")->required();
   cmd->add_option("-o,--out", out, ".mcs file to write")->required();
@@ -128,6 +128,12 @@ void AddEncodeCommand(CLI::App& app) {
                   "neck_head, left_arm, left_hand, right_arm, right_hand, "
                   "left_leg, right_leg) or all")
       ->capture_default_str();
+  cmd->add_option("--group-rates", group_rates,
+                  "Per-group targets instead of --rate (lossy modes): "
+                  "comma-separated GROUP=BPS, e.g. "
+                  "left_hand=2000,right_hand=2000; each group gets its own "
+                  "rate control, and coded groups without a target the "
+                  "coarsest quantizer (leave them out with --groups)");
   cmd->add_option("--intra-interval", intra_s,
                   "Seconds between intra frames (where decoding can start)")
       ->capture_default_str();
@@ -146,6 +152,12 @@ void AddEncodeCommand(CLI::App& app) {
     if (!mask) return Fail("encode", absl::InvalidArgumentError(error));
     config.groups = *mask;
     config.target_bps = rate;
+    if (!group_rates.empty() &&
+        !codec::ParseGroupRates(group_rates, &config.group_target_bps,
+                                &error)) {
+      return Fail("encode", absl::InvalidArgumentError(
+                                absl::StrCat("--group-rates: ", error)));
+    }
     if (step > 0) config.fixed_step_index = codec::IndexForStep(step);
     config.intra_interval_s = intra_s;
     absl::StatusOr<motion::Clip> clip = motion::ReadBvhFile(in);
@@ -160,7 +172,8 @@ void AddEncodeCommand(CLI::App& app) {
         : step > 0
             ? absl::StrFormat("step %.4g degrees",
                               codec::StepForIndex(config.fixed_step_index))
-            : absl::StrFormat("target %.0f bit/s", rate);
+        : !group_rates.empty() ? absl::StrCat("group targets ", group_rates)
+                               : absl::StrFormat("target %.0f bit/s", rate);
     std::printf(
         "%s: %lld frames, mode %s, %s\n"
         "rate:        %.1f bit/s (%lld packet bytes; file %lld bytes)\n"

@@ -1,5 +1,8 @@
 #include "codec/codec_config.h"
 
+#include <cmath>
+
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 
@@ -41,6 +44,48 @@ std::optional<GroupMask> ParseGroupList(absl::string_view list,
     mask |= GroupBit(*g);
   }
   return mask;
+}
+
+bool ParseGroupRates(absl::string_view list,
+                     std::array<double, motion::kNumJointGroups>* rates,
+                     std::string* error) {
+  std::array<double, motion::kNumJointGroups> parsed{};
+  bool any = false;
+  for (absl::string_view item : absl::StrSplit(list, ',', absl::SkipEmpty())) {
+    const std::vector<absl::string_view> parts = absl::StrSplit(item, '=');
+    if (parts.size() != 2) {
+      *error = absl::StrCat("'", item, "' is not GROUP=BPS");
+      return false;
+    }
+    std::optional<motion::JointGroup> g = motion::ParseJointGroup(parts[0]);
+    if (!g) {
+      *error = absl::StrCat(
+          "unknown group '", parts[0],
+          "' (groups: root_torso neck_head left_arm left_hand right_arm "
+          "right_hand left_leg right_leg)");
+      return false;
+    }
+    double bps = 0;
+    if (!absl::SimpleAtod(parts[1], &bps) || !std::isfinite(bps) ||
+        !(bps > 0)) {
+      *error = absl::StrCat("rate '", parts[1], "' of ", parts[0],
+                            " is not a positive number of bit/s");
+      return false;
+    }
+    double& slot = parsed[static_cast<int>(*g)];
+    if (slot > 0) {
+      *error = absl::StrCat("group ", parts[0], " given twice");
+      return false;
+    }
+    slot = bps;
+    any = true;
+  }
+  if (!any) {
+    *error = "no GROUP=BPS given";
+    return false;
+  }
+  *rates = parsed;
+  return true;
 }
 
 }  // namespace mocast::codec

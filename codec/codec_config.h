@@ -41,6 +41,14 @@ inline bool HasGroup(GroupMask mask, motion::JointGroup g) {
 std::optional<GroupMask> ParseGroupList(absl::string_view list,
                                         std::string* error);
 
+// Parses per-group targets "left_hand=2000,right_hand=1500" (bit/s, each
+// finite and positive, each group at most once) into `rates` (by
+// JointGroup; the groups not named stay 0). nullopt-style false with a
+// message in `error` otherwise.
+bool ParseGroupRates(absl::string_view list,
+                     std::array<double, motion::kNumJointGroups>* rates,
+                     std::string* error);
+
 struct EncoderConfig {
   CodecMode mode = CodecMode::kLowDelay;
   // Target for the whole stream in bit/s, allocated across the groups so as

@@ -120,8 +120,10 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
 StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
     : header_(std::move(header)), config_(config) {
   const double fs = header_.sample_rate_hz;
-  frames_per_intra_ =
-      std::max(1, static_cast<int>(std::lround(config_.intra_interval_s * fs)));
+  // At least one frame; an interval of over 2^30 frames (a user meaning
+  // "never") is 2^30 frames, not an overflow.
+  frames_per_intra_ = static_cast<int>(
+      std::clamp(std::round(config_.intra_interval_s * fs), 1.0, 1073741824.0));
   groups_.resize(kNumJointGroups);
   const RateControllerTiming timing = header_.mode == CodecMode::kBlock
                                           ? RateControllerTiming::Block()

@@ -561,6 +561,40 @@ TEST(StreamCodecTest, IndexForStepIsTheNearestStep) {
   EXPECT_EQ(IndexForStep(std::numeric_limits<double>::quiet_NaN()), -1);
 }
 
+TEST(EncoderConfigTest, GroupRatesParseAndRejectBadInput) {
+  std::array<double, motion::kNumJointGroups> rates{};
+  std::string error;
+  ASSERT_TRUE(
+      ParseGroupRates("left_hand=2000,right_arm=1500.5", &rates, &error))
+      << error;
+  EXPECT_EQ(rates[static_cast<int>(motion::JointGroup::kLeftHand)], 2000);
+  EXPECT_EQ(rates[static_cast<int>(motion::JointGroup::kRightArm)], 1500.5);
+  EXPECT_EQ(rates[static_cast<int>(motion::JointGroup::kRootTorso)], 0);
+  const std::array<double, motion::kNumJointGroups> before = rates;
+  for (const char* bad :
+       {"", ",", "left_hand", "left_hand=", "left_hand=x", "left_hand=0",
+        "left_hand=-1", "left_hand=nan", "left_hand=inf", "foo=100",
+        "left_hand=1=2", "left_hand=1,left_hand=2"}) {
+    error.clear();
+    EXPECT_FALSE(ParseGroupRates(bad, &rates, &error)) << bad;
+    EXPECT_FALSE(error.empty()) << bad;
+    EXPECT_EQ(rates, before) << bad;  // untouched on error
+  }
+}
+
+// An interval a user means as "never" (1e30 s) is not an overflow: one
+// intra packet, the first.
+TEST(StreamCodecTest, HugeIntraIntervalMeansOneIntraPacket) {
+  const motion::Clip clip = BundledClip();
+  EncoderConfig c = Config(CodecMode::kLowDelay, 8000);
+  c.intra_interval_s = 1e30;
+  const Encoded e = Encode(clip, c);
+  int intras = 0;
+  for (const Packet& p : e.packets) intras += p.intra ? 1 : 0;
+  EXPECT_EQ(intras, 1);
+  EXPECT_TRUE(e.packets.front().intra);
+}
+
 TEST(StreamCodecTest, PerGroupTargets) {
   const motion::Clip clip = BundledClip();
   EncoderConfig c;
