@@ -284,16 +284,20 @@ TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
 }
 
 // At 24 Hz a second has fewer packets to turn around in, and at a few
-// hundred bit/s an intra packet is half a second's bits: without the cap on
-// predicted packets (recoded coarser, or not sent) and the speed limit of
-// the index giving way, the bundled clip had a second 26 % over at 500 bit/s
-// and one 30 % under at 750.
+// hundred bit/s an intra packet is half a second's bits. Without the speed
+// limit of the index giving way, the bundled clip at 24 Hz had a second 26 %
+// over at 500 bit/s and one 30 % under at 750; without the cap on predicted
+// packets (coded coarser, or not sent), at 30 Hz one 31 % over at 500 and
+// one 26 % over at 750.
 TEST(StreamCodecTest, RateLandsOnTargetLowDelayAtLowRates) {
-  const motion::Clip clip = motion::Resample(BundledClip(), 24).value();
-  for (double target : {500.0, 750.0}) {
-    ExpectRateAccuracy(clip, CodecMode::kLowDelay, target);
-    const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, target));
-    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction)) << target;
+  for (double rate : {24.0, 30.0}) {
+    const motion::Clip clip = motion::Resample(BundledClip(), rate).value();
+    for (double target : {500.0, 750.0}) {
+      SCOPED_TRACE(absl::StrCat(rate, " Hz"));
+      ExpectRateAccuracy(clip, CodecMode::kLowDelay, target);
+      const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, target));
+      EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction)) << target;
+    }
   }
 }
 
