@@ -28,6 +28,15 @@ std::optional<CodecMode> ParseCodecMode(absl::string_view name) {
   return std::nullopt;
 }
 
+namespace {
+// "unknown group 'x' (groups: ..." without the closing parenthesis.
+std::string UnknownGroup(absl::string_view name) {
+  return absl::StrCat("unknown group '", name,
+                      "' (groups: root_torso neck_head left_arm left_hand "
+                      "right_arm right_hand left_leg right_leg");
+}
+}  // namespace
+
 std::optional<GroupMask> ParseGroupList(absl::string_view list,
                                         std::string* error) {
   if (list.empty() || list == "all") return kAllGroups;
@@ -35,10 +44,7 @@ std::optional<GroupMask> ParseGroupList(absl::string_view list,
   for (absl::string_view name : absl::StrSplit(list, ',', absl::SkipEmpty())) {
     std::optional<motion::JointGroup> g = motion::ParseJointGroup(name);
     if (!g) {
-      *error = absl::StrCat(
-          "unknown group '", name,
-          "' (groups: root_torso neck_head left_arm left_hand right_arm "
-          "right_hand left_leg right_leg, or all)");
+      *error = absl::StrCat(UnknownGroup(name), ", or all)");
       return std::nullopt;
     }
     mask |= GroupBit(*g);
@@ -59,10 +65,7 @@ bool ParseGroupRates(absl::string_view list,
     }
     std::optional<motion::JointGroup> g = motion::ParseJointGroup(parts[0]);
     if (!g) {
-      *error = absl::StrCat(
-          "unknown group '", parts[0],
-          "' (groups: root_torso neck_head left_arm left_hand right_arm "
-          "right_hand left_leg right_leg)");
+      *error = absl::StrCat(UnknownGroup(parts[0]), ")");
       return false;
     }
     double bps = 0;

@@ -63,6 +63,10 @@ double InitialIndex(double target_bps, double sample_rate_hz, int channels) {
 double Scale(double delta, double gain) { return std::exp2(-delta / gain); }
 }  // namespace
 
+int64_t FirstFrameOfSecond(int64_t second, double sample_rate_hz) {
+  return static_cast<int64_t>(std::ceil(second * sample_rate_hz - 1e-9));
+}
+
 RateControllerTiming RateControllerTiming::LowDelay() {
   return {.average_s = 0.05, .correct_s = 0.3, .drain_s = 2.0, .rescue = true};
 }
@@ -92,9 +96,10 @@ double RateController::CapBits(int64_t frame) const {
   const int64_t second =
       static_cast<int64_t>(std::floor((frame + 1e-9) / sample_rate_hz_));
   if (second < 1) return std::numeric_limits<double>::infinity();
-  const double budget = target_bps_ / sample_rate_hz_ *
-                        static_cast<double>(FirstFrameOfSecond(second + 1) -
-                                            FirstFrameOfSecond(second));
+  const double budget =
+      target_bps_ / sample_rate_hz_ *
+      static_cast<double>(FirstFrameOfSecond(second + 1, sample_rate_hz_) -
+                          FirstFrameOfSecond(second, sample_rate_hz_));
   const double spent = second == second_ ? second_bits_ : 0.0;
   return (1 + kCapBand) * budget - spent;
 }
@@ -106,10 +111,6 @@ void RateController::CodeNextAt(int index) {
 void RateController::SetIndex(int index) {
   Rescale(std::clamp(index, 0, kMaxStepIndex));
   index_f_ = index_;
-}
-
-int64_t RateController::FirstFrameOfSecond(int64_t second) const {
-  return static_cast<int64_t>(std::ceil(second * sample_rate_hz_ - 1e-9));
 }
 
 void RateController::Rescale(int index) {
@@ -126,12 +127,13 @@ double RateController::IntraGain() const {
 }
 
 bool RateController::RestOfSecond(SecondRest* rest) const {
-  const int64_t end = FirstFrameOfSecond(second_ + 1);
+  const int64_t end = FirstFrameOfSecond(second_ + 1, sample_rate_hz_);
   const int64_t left = end - total_frames_;
   if (second_ < 1 || left <= 0) return false;
   rest->frames = left;
-  rest->budget = target_bps_ / sample_rate_hz_ *
-                 static_cast<double>(end - FirstFrameOfSecond(second_));
+  rest->budget =
+      target_bps_ / sample_rate_hz_ *
+      static_cast<double>(end - FirstFrameOfSecond(second_, sample_rate_hz_));
   // The intra packets due in it (every frames_per_intra_ frames after the
   // last one).
   rest->intras = 0;
@@ -159,17 +161,17 @@ double RateController::RampedRestBits(const SecondRest& rest,
   // One packet per frame (low delay). The index of packet k (1..frames) is
   // index_ + k * per_packet until it reaches the end of the range: a geometric
   // series, then a constant.
-  const int64_t packets = rest.frames;  // one frame each
   const double limit = per_packet > 0 ? kMaxStepIndex : 0.0;
   const double room = std::abs(limit - index_);
   const int64_t ramp = std::min<int64_t>(
-      packets, static_cast<int64_t>(std::floor(room / std::abs(per_packet))));
+      rest.frames,
+      static_cast<int64_t>(std::floor(room / std::abs(per_packet))));
   const double r = Scale(per_packet, inter_gain_);
   double inter =
       r == 1.0 ? static_cast<double>(ramp)
                : r * (1 - std::pow(r, static_cast<double>(ramp))) / (1 - r);
-  inter +=
-      static_cast<double>(packets - ramp) * Scale(limit - index_, inter_gain_);
+  inter += static_cast<double>(rest.frames - ramp) *
+           Scale(limit - index_, inter_gain_);
   const double first =
       std::clamp(index_ + per_packet, 0.0, static_cast<double>(kMaxStepIndex));
   // The intra packets, where they fall, are not known to the frame: the

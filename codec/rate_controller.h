@@ -45,6 +45,10 @@
 
 namespace mocast::codec {
 
+// The first frame of calendar second `second` (frame n is at n / rate
+// seconds): the seconds every rate promise is kept in.
+int64_t FirstFrameOfSecond(int64_t second, double sample_rate_hz);
+
 // Time constants of the rate loop, in seconds.
 struct RateControllerTiming {
   double average_s;  // of the bits per predicted frame
@@ -103,7 +107,6 @@ class RateController {
   double measured_bps() const;
 
  private:
-  int64_t FirstFrameOfSecond(int64_t second) const;
   // The rest of the current calendar second, if there is one to guard.
   struct SecondRest {
     int64_t frames;  // frames left in it
@@ -142,7 +145,6 @@ class RateController {
   int64_t second_ = -1;     // calendar second of the last packet
   double second_bits_ = 0;  // bits spent in it so far
   int64_t last_intra_frame_ = -1;
-  int packet_frames_ = 1;   // frames of the last packet
   double occupancy_ = 1;    // fraction of predicted packets with bits, over 1 s
   double inter_long_ = -1;  // bits per predicted frame at index_
   double inter_gain_ = 6.0;  // index units per halving of inter_long_

@@ -17,11 +17,6 @@ int MaxBlockFrames(double sample_rate_hz, double block_duration_s) {
                          std::floor(sample_rate_hz * block_duration_s + 1e-9)));
 }
 
-// The first frame of calendar second k (frame n is at n / rate seconds).
-int64_t FirstFrameOfSecond(int64_t k, double sample_rate_hz) {
-  return static_cast<int64_t>(std::ceil(k * sample_rate_hz - 1e-9));
-}
-
 // Block mode cuts every calendar second into the fewest blocks of at most
 // `max_frames` frames, of lengths that differ by at most one, so that no
 // block straddles two seconds: each second's bits are then those of its
@@ -253,48 +248,14 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   EncodedPacket packet;
   packet.reconstruction.setZero(1, channels);
   std::array<std::string, kNumJointGroups> payloads;
-  // A predicted packet that would take its second over the cap is coded
-  // coarser (tried on copies, 8, 16, 32... index units coarser: at most 6
-  // trials) or, over even at the coarsest quantizer, not at all. The trials
-  // run only when the packet could come near the cap.
-  int capped = -1;
-  bool skip = false;
-  if (header_.mode == CodecMode::kLowDelay && stream_rate_ &&
-      config_.fixed_step_index < 0 && !intra) {
-    const double cap = stream_rate_->CapBits(frames_in_);
-    if (cap < 8 * stream_rate_->wanted_bits_per_frame() + 64) {
-      std::vector<double> scratch(channels);
-      auto bits_at = [&](int index) {
-        for (int g = 0; g < kNumJointGroups; ++g) {
-          if (!groups_[g]) continue;
-          GroupEncoder copy(*groups_[g]);
-          copy.EncodeFrame(frame.data(), false, index, scratch.data(),
-                           &payloads[g]);
-        }
-        return BuildPacket(false, 0, payloads).size() * 8.0;
-      };
-      int index = stream_rate_->step_index();
-      double bits = bits_at(index);
-      for (int step = 8; index < kMaxStepIndex && bits > cap; step *= 2) {
-        index = std::min(index + step, kMaxStepIndex);
-        bits = bits_at(index);
-      }
-      if (index != stream_rate_->step_index()) {
-        capped = index;
-        stream_rate_->CodeNextAt(index);
-      }
-      skip = bits > cap;
-    }
-  }
+  const bool skip = !intra && !FitPacketToCap(frame);
   for (int g = 0; g < kNumJointGroups; ++g) {
     if (!groups_[g]) continue;
     if (skip) {
       groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
-      payloads[g].clear();
       continue;
     }
-    const int step = capped >= 0 ? capped : StepIndex(g);
-    groups_[g]->EncodeFrame(frame.data(), intra, step,
+    groups_[g]->EncodeFrame(frame.data(), intra, StepIndex(g),
                             packet.reconstruction.data(), &payloads[g]);
   }
   packet.packet.first_frame = frames_in_;
@@ -305,6 +266,35 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   AccountPacket(packet.packet, payloads);
   out->push_back(std::move(packet));
   return absl::OkStatus();
+}
+
+bool StreamEncoder::FitPacketToCap(absl::Span<const double> frame) {
+  if (header_.mode != CodecMode::kLowDelay || !stream_rate_ ||
+      config_.fixed_step_index >= 0) {
+    return true;
+  }
+  // Trials only when the packet could come near the cap.
+  const double cap = stream_rate_->CapBits(frames_in_);
+  if (cap >= 8 * stream_rate_->wanted_bits_per_frame() + 64) return true;
+  std::vector<double> scratch(frame.size());
+  std::array<std::string, kNumJointGroups> payloads;
+  auto bits_at = [&](int index) {
+    for (int g = 0; g < kNumJointGroups; ++g) {
+      if (!groups_[g]) continue;
+      GroupEncoder copy(*groups_[g]);
+      copy.EncodeFrame(frame.data(), false, index, scratch.data(),
+                       &payloads[g]);
+    }
+    return BuildPacket(false, 0, payloads).size() * 8.0;
+  };
+  int index = stream_rate_->step_index();
+  double bits = bits_at(index);
+  for (int step = 8; index < kMaxStepIndex && bits > cap; step *= 2) {
+    index = std::min(index + step, kMaxStepIndex);
+    bits = bits_at(index);
+  }
+  if (index != stream_rate_->step_index()) stream_rate_->CodeNextAt(index);
+  return bits <= cap;
 }
 
 void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {

@@ -80,6 +80,12 @@ class StreamEncoder {
 
  private:
   StreamEncoder(StreamHeader header, EncoderConfig config);
+  // Low delay, a predicted packet under stream rate control: if coding it at
+  // the controller's index would take its second over the cap
+  // (RateController::CapBits), moves the controller's index for it 8, 16,
+  // 32... units coarser (trials on copies) until it fits; false if it does
+  // not fit even at the coarsest (then nothing is sent).
+  bool FitPacketToCap(absl::Span<const double> frame);
   void EmitBlock(std::vector<EncodedPacket>* out);
   int StepIndex(int group) const;
   void AccountPacket(
