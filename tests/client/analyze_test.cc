@@ -1,6 +1,7 @@
 #include "client/analyze.h"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -86,7 +87,8 @@ void ExpectFinite(const nlohmann::json& j, const std::string& path = "") {
 }
 
 std::string TempDir(const std::string& name) {
-  const std::string dir = ::testing::TempDir() + "/mocast_analyze_" + name;
+  const std::string dir = ::testing::TempDir() + "/mocast_analyze_" +
+                          std::to_string(::getpid()) + "_" + name;
   std::filesystem::remove_all(dir);
   return dir;
 }

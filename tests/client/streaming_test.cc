@@ -796,7 +796,8 @@ TEST(PlayerTest, WritesTheReceivedFramesAsBvh) {
   ASSERT_TRUE(player.Consume(FramesMessage(clip, {4}, 1), 1).ok());
   absl::StatusOr<Clip> out = player.clip();
   ASSERT_TRUE(out.ok());
-  const std::string path = ::testing::TempDir() + "/player_out.bvh";
+  const std::string path =
+      ::testing::TempDir() + "/player_out_" + std::to_string(getpid()) + ".bvh";
   ASSERT_TRUE(motion::WriteBvhFile(*out, path).ok());
   absl::StatusOr<Clip> back = motion::ReadBvhFile(path);
   ASSERT_TRUE(back.ok()) << back.status();

@@ -1,5 +1,7 @@
 #include "motion/bvh.h"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 
@@ -151,7 +153,9 @@ TEST(BvhTest, ReadWriteReadOnBundledAndDevelopmentClips) {
   paths.push_back(testing::TestDataPath("cmu-daz_16_36.bvh"));
   paths.push_back(testing::TestDataPath("cmu-max_131_01.bvh"));
   const std::string tmp =
-      (std::filesystem::temp_directory_path() / "mocast_bvh_test.bvh").string();
+      (std::filesystem::temp_directory_path() /
+       ("mocast_bvh_test_" + std::to_string(::getpid()) + ".bvh"))
+          .string();
   for (const std::string& path : paths) {
     absl::StatusOr<Clip> a = ReadBvhFile(path);
     ASSERT_TRUE(a.ok()) << a.status();

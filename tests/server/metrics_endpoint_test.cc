@@ -1,6 +1,8 @@
 // The metrics endpoint of a live server: per-tier and per-group PSNR and
 // VPSNR series, counters and the latency histogram, series removed when a
 // stream ends, and `promtool check metrics` on what it serves.
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -36,12 +38,16 @@ std::string FindPromtool() {
 }
 
 // Runs `promtool check metrics` on `text`; its exit code, and its output in
-// *output.
+// *output. The files are named by process and call: ctest runs the tests of
+// this file at the same time, each in its own process.
 int PromtoolCheck(const std::string& promtool, const std::string& text,
                   std::string* output) {
-  const std::string dir = ::testing::TempDir();
-  const std::string in = dir + "/mocast_metrics.txt";
-  const std::string out = dir + "/mocast_promtool.txt";
+  static int calls = 0;
+  const std::string stem = ::testing::TempDir() + "/mocast_promtool_" +
+                           std::to_string(::getpid()) + "_" +
+                           std::to_string(++calls);
+  const std::string in = stem + ".in";
+  const std::string out = stem + ".out";
   std::ofstream(in) << text;
   const std::string command =
       promtool + " check metrics < " + in + " > " + out + " 2>&1";
@@ -50,6 +56,8 @@ int PromtoolCheck(const std::string& promtool, const std::string& text,
   std::stringstream buffer;
   buffer << result.rdbuf();
   *output = buffer.str();
+  std::filesystem::remove(in);
+  std::filesystem::remove(out);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
