@@ -20,6 +20,9 @@ target_link_libraries(mocast_bench_util PUBLIC mocast_codec mocast_metrics
 add_executable(codec_probe codec_probe.cc)
 target_link_libraries(codec_probe PRIVATE mocast_bench_util)
 
+add_executable(codec_oracle codec_oracle.cc)
+target_link_libraries(codec_oracle PRIVATE mocast_bench_util)
+
 add_executable(codec_rd codec_rd.cc)
 target_link_libraries(codec_rd PRIVATE mocast_bench_util CLI11::CLI11
   nlohmann_json::nlohmann_json Threads::Threads)
