@@ -104,6 +104,77 @@ double RateController::CapBits(int64_t frame) const {
   return (1 + kCapBand) * budget - spent;
 }
 
+BitsWindow RateController::LastBlockWindow(int64_t first_frame,
+                                           int frames) const {
+  const int64_t second =
+      static_cast<int64_t>(std::floor((first_frame + 1e-9) / sample_rate_hz_));
+  const double per_frame = target_bps_ / sample_rate_hz_;
+  const double budget =
+      per_frame *
+      static_cast<double>(FirstFrameOfSecond(second + 1, sample_rate_hz_) -
+                          FirstFrameOfSecond(second, sample_rate_hz_));
+  const double spent = second == second_ ? second_bits_ : 0.0;
+  // The bucket holds this second's earlier packets already: the second ends
+  // with the bucket empty if this block spends its own budget less the
+  // bucket.
+  const double zero = per_frame * frames - bucket_bits_ + spent;
+  auto in_guard = [&](double total) {
+    return std::clamp(total, (1 - kGuardBand) * budget,
+                      (1 + kGuardBand) * budget) -
+           spent;
+  };
+  return {std::max(in_guard(zero - kLastBlockBand * budget), 0.0),
+          std::max(in_guard(zero + kLastBlockBand * budget), 0.0)};
+}
+
+int NearestIndexWithin(int anchor, BitsWindow window,
+                       const std::function<double(int)>& bits_at) {
+  anchor = std::clamp(anchor, 0, kMaxStepIndex);
+  const double at_anchor = bits_at(anchor);
+  if (at_anchor >= window.lo && at_anchor <= window.hi) return anchor;
+  const bool over = at_anchor > window.hi;
+  const int direction = over ? 1 : -1;  // coarser when over
+  auto inside = [&](double bits) {
+    return bits >= window.lo && bits <= window.hi;
+  };
+  auto beyond = [&](double bits) {
+    return over ? bits < window.lo : bits > window.hi;
+  };
+  // `near`: outside on the anchor's side; `far`: inside or beyond.
+  int near = anchor;
+  double near_bits = at_anchor;
+  int far = -1;
+  double far_bits = 0;
+  for (int step = 4;; step *= 2) {
+    const int index = std::clamp(anchor + direction * step, 0, kMaxStepIndex);
+    const double bits = bits_at(index);
+    if (inside(bits) || beyond(bits)) {
+      far = index;
+      far_bits = bits;
+      break;
+    }
+    near = index;
+    near_bits = bits;
+    if (index == 0 || index == kMaxStepIndex) return index;  // out of range
+  }
+  while (std::abs(far - near) > 1) {
+    const int mid = (near + far) / 2;
+    const double bits = bits_at(mid);
+    if (inside(bits) || beyond(bits)) {
+      far = mid;
+      far_bits = bits;
+    } else {
+      near = mid;
+      near_bits = bits;
+    }
+  }
+  if (inside(far_bits)) return far;
+  // Nothing inside: the nearer of the two sizes around the window.
+  const double miss_near = over ? near_bits - window.hi : window.lo - near_bits;
+  const double miss_far = over ? window.lo - far_bits : far_bits - window.hi;
+  return miss_near <= miss_far ? near : far;
+}
+
 void RateController::CodeNextAt(int index) {
   Rescale(std::clamp(index, 0, kMaxStepIndex));
 }

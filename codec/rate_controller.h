@@ -42,12 +42,28 @@
 #define MOCAST_CODEC_RATE_CONTROLLER_H_
 
 #include <cstdint>
+#include <functional>
 
 namespace mocast::codec {
 
 // The first frame of calendar second `second` (frame n is at n / rate
 // seconds): the seconds every rate promise is kept in.
 int64_t FirstFrameOfSecond(int64_t second, double sample_rate_hz);
+
+// A range of packet sizes in bits.
+struct BitsWindow {
+  double lo = 0;
+  double hi = 0;
+};
+
+// The index nearest `anchor` at which `bits_at` (falling with the index)
+// lies within `window`: `anchor` itself if it does; otherwise steps of 4,
+// 8, 16... away from it until a trial lands inside or beyond, then
+// bisection (one trial per step: usually 3 to 8 in all). If no index lands
+// inside (a window narrower than one index step, or beyond the range), the
+// index of the nearest size found.
+int NearestIndexWithin(int anchor, BitsWindow window,
+                       const std::function<double(int)>& bits_at);
 
 // Time constants of the rate loop, in seconds.
 struct RateControllerTiming {
@@ -84,6 +100,19 @@ class RateController {
   double wanted_bits_per_frame() const { return wanted_bits_per_frame_; }
   // Overrides the index (after such a trial); Update() continues from it.
   void SetIndex(int index);
+  // Block mode, the last block of a calendar second after the first: the
+  // bits it may spend so that its second ends within kLastBlockBand of the
+  // target plus whatever the bits over or under budget so far need (the
+  // bucket paid back whole), and within the guard band (18 %) anyway. The
+  // encoder keeps the index of the block before when that lands inside: the
+  // quality for the bits is best at a constant quantizer, and a block search
+  // aiming every block at its own share of the rate moved the index between
+  // the halves of a second by 8 units and more (bench/codec_oracle: one
+  // index per second spending the same bits would have needed 1.09x the
+  // constant-quality rate, the encoder needed 1.23x). `frames`: the block's.
+  BitsWindow LastBlockWindow(int64_t first_frame, int frames) const;
+  static constexpr double kLastBlockBand = 0.10;
+
   // The bits the packet starting at `frame` may spend without taking its
   // calendar second over the cap (+23 %, inside the promised 25 %), counting
   // what the second has spent; infinity in the first second, which holds no

@@ -334,7 +334,10 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     // with inter blocks only, 54 with intra blocks too, 24 with the search
     // reaching +-15 indices (still seconds need more), 0 with the doubling
     // steps; rate / fixed-quantizer rate at equal VPSNR 1.627, 1.309, 1.228,
-    // 1.244.
+    // 1.244. The last block of a second (after the first) instead keeps the
+    // index of the block before while its second still lands near the
+    // target (RateController::LastBlockWindow): 1.242 -> 1.216, five sample
+    // rates 1.255 -> 1.226, 0 seconds outside 25 % either way.
     const double wanted = stream_rate_->wanted_bits_per_frame() * frames;
     for (auto& group : groups_) {
       if (group) group->PrepareBlock(input, intra);
@@ -351,7 +354,7 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     };
     auto fits = [&](size_t bytes) { return bytes * 8.0 <= 1.1 * wanted; };
     int best = stream_rate_->step_index();
-    size_t best_bytes = size_at(best);
+    size_t best_bytes = 0;  // size_at(best), measured when searching
     // Close enough: at most 110 % and at least 95 % of the bits wanted.
     auto close = [&] {
       return fits(best_bytes) && best_bytes * 8.0 >= 0.95 * wanted;
@@ -371,16 +374,30 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
       }
       return fits(bytes) != under || (under && bytes * 8.0 >= 0.95 * wanted);
     };
-    // Steps of 8, doubled up to 32 while the trials stay on the same side
-    // (a still block can need a far finer quantizer than the controller's),
-    // then halved.
-    int step = 8;
-    bool crossed = close() || trial(step);
-    while (!crossed && step < 32) {
-      step *= 2;
-      crossed = close() || trial(step);
+    const double fs = header_.sample_rate_hz;
+    const int64_t second =
+        static_cast<int64_t>(std::floor((first + 1e-9) / fs));
+    if (second >= 1 && last_block_index_ >= 0 &&
+        first + frames == FirstFrameOfSecond(second + 1, fs)) {
+      // The last block of a second keeps the index of the block before if
+      // the second still ends within RateController::LastBlockWindow.
+      best = NearestIndexWithin(
+          last_block_index_, stream_rate_->LastBlockWindow(first, frames),
+          [&](int index) { return size_at(index) * 8.0; });
+    } else {
+      // Steps of 8, doubled up to 32 while the trials stay on the same side
+      // (a still block can need a far finer quantizer than the
+      // controller's), then halved.
+      best_bytes = size_at(best);
+      int step = 8;
+      bool crossed = close() || trial(step);
+      while (!crossed && step < 32) {
+        step *= 2;
+        crossed = close() || trial(step);
+      }
+      for (step /= 2; step >= 1 && !close(); step /= 2) trial(step);
     }
-    for (step /= 2; step >= 1 && !close(); step /= 2) trial(step);
+    last_block_index_ = best;
     stream_rate_->SetIndex(best);
     encode_at(best);
   } else {

@@ -106,6 +106,7 @@ class StreamEncoder {
   motion::FrameMatrix block_;  // pending frames of the current block
   int block_fill_ = 0;
   int block_target_ = 0;  // frames of the current block (BlockFramesFrom)
+  int last_block_index_ = -1;  // the index of the last rate-controlled block
   int64_t total_bytes_ = 0;
   static constexpr int kNoWarning = -2;
   static constexpr int kStreamWarning = -1;

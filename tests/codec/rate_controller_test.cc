@@ -1,0 +1,93 @@
+// The block-mode pieces of the rate controller that keep the index steady
+// within a second: the window of the last block of a second and the search
+// for the index nearest the block before's that lands in it.
+#include "codec/rate_controller.h"
+
+#include <cmath>
+
+#include "codec/group_coder_shared.h"
+#include "gtest/gtest.h"
+
+namespace mocast::codec {
+namespace {
+
+// A rate curve like the coder's: the bits halve every 8 index units.
+double Bits(int index) { return 1e6 * std::exp2(-index / 8.0); }
+
+TEST(NearestIndexWithinTest, KeepsTheAnchorWhenItFits) {
+  int calls = 0;
+  const int index = NearestIndexWithin(100, {150, 200}, [&](int i) {
+    ++calls;
+    return Bits(i);  // 172.6 at 100
+  });
+  EXPECT_EQ(index, 100);
+  EXPECT_EQ(calls, 1);
+}
+
+TEST(NearestIndexWithinTest, MovesOnlyAsFarAsTheWindowNeeds) {
+  // [100, 120] holds indices 105 (111.9) and 106 (102.6); 104 spends 122.1
+  // and 107 94.1.
+  int calls = 0;
+  auto counted = [&](int i) {
+    ++calls;
+    return Bits(i);
+  };
+  EXPECT_EQ(NearestIndexWithin(100, {100, 120}, counted), 105);  // coarser
+  EXPECT_LE(calls, 8);
+  calls = 0;
+  EXPECT_EQ(NearestIndexWithin(120, {100, 120}, counted), 106);  // finer
+  EXPECT_LE(calls, 8);
+  // From far away: doubling steps, then bisection.
+  calls = 0;
+  EXPECT_EQ(NearestIndexWithin(0, {100, 120}, counted), 105);
+  EXPECT_LE(calls, 16);
+}
+
+TEST(NearestIndexWithinTest, NoIndexInsideGivesTheNearestSize) {
+  // Between 105 (111.9) and 106 (102.6): 106 misses by 2.4, 105 by 5.9.
+  EXPECT_EQ(NearestIndexWithin(100, {105, 106}, Bits), 106);
+  EXPECT_EQ(NearestIndexWithin(120, {105, 106}, Bits), 106);
+  // Beyond the range: the end of it.
+  EXPECT_EQ(NearestIndexWithin(100, {0.001, 0.002}, Bits), kMaxStepIndex);
+  EXPECT_EQ(NearestIndexWithin(100, {1e7, 2e7}, Bits), 0);
+  // An anchor outside the range is clamped first: from 228, the coarsest of
+  // 99..101 (188.3, 172.6, 158.3 bits).
+  EXPECT_EQ(NearestIndexWithin(500, {150, 200}, Bits), 101);
+}
+
+// 3000 bit/s at 30 Hz: 100 bits a frame, 3000 a second, blocks of 15.
+RateController BlockController() {
+  return RateController(3000, 30, 30, 10, RateControllerTiming::Block());
+}
+
+TEST(LastBlockWindowTest, PaysTheBucketBackWithinTheGuard) {
+  RateController rate = BlockController();
+  // The first second: its over- or underspend is not paid back.
+  rate.Update(9000, 15, /*intra=*/true);
+  rate.Update(4000, 15, false);
+  // Second 1, its first block 500 over its share: the second ends with the
+  // bucket empty at 3000 bits, so its last block may spend 1000 +- 300.
+  rate.Update(2000, 15, true);
+  BitsWindow w = rate.LastBlockWindow(45, 15);
+  EXPECT_NEAR(w.lo, 700, 1e-9);
+  EXPECT_NEAR(w.hi, 1300, 1e-9);
+  // Second 1 ends 600 over (3600 bits). Second 2's first block spends its
+  // share: emptying the bucket would end the second at 2400, under the
+  // guard's 2460, so the window is [2460, 2700] for the second.
+  rate.Update(1600, 15, false);
+  rate.Update(1500, 15, true);
+  w = rate.LastBlockWindow(75, 15);
+  EXPECT_NEAR(w.lo, 960, 1e-9);
+  EXPECT_NEAR(w.hi, 1200, 1e-9);
+  // A first block that spent the whole second's budget and more: emptying
+  // the bucket would take 1700 bits back, so the last block may send
+  // nothing, or up to 100 bits (the second at 3400, bucket 1500 - 300).
+  rate.Update(800, 15, false);  // second 2: 2300 bits, bucket 100 under
+  rate.Update(3300, 15, true);  // bucket 1700 over
+  w = rate.LastBlockWindow(105, 15);
+  EXPECT_NEAR(w.lo, 0, 1e-9);
+  EXPECT_NEAR(w.hi, 100, 1e-9);
+}
+
+}  // namespace
+}  // namespace mocast::codec
