@@ -131,12 +131,13 @@ int NearestIndexWithin(int anchor, BitsWindow window,
                        const std::function<double(int)>& bits_at) {
   anchor = std::clamp(anchor, 0, kMaxStepIndex);
   const double at_anchor = bits_at(anchor);
-  if (at_anchor >= window.lo && at_anchor <= window.hi) return anchor;
-  const bool over = at_anchor > window.hi;
-  const int direction = over ? 1 : -1;  // coarser when over
   auto inside = [&](double bits) {
     return bits >= window.lo && bits <= window.hi;
   };
+  if (inside(at_anchor)) return anchor;
+  const bool over = at_anchor > window.hi;
+  const int direction = over ? 1 : -1;  // coarser when over
+  const double edge = std::max(over ? window.hi : window.lo, 1.0);
   auto beyond = [&](double bits) {
     return over ? bits < window.lo : bits > window.hi;
   };
@@ -145,18 +146,31 @@ int NearestIndexWithin(int anchor, BitsWindow window,
   double near_bits = at_anchor;
   int far = -1;
   double far_bits = 0;
-  for (int step = 4;; step *= 2) {
-    const int index = std::clamp(anchor + direction * step, 0, kMaxStepIndex);
+  // Steps to the edge on a rate curve log2(bits) = a - slope * index,
+  // slope 1/8 at first (the bits halving as the step doubles), then as
+  // measured between the trials.
+  double slope = 1.0 / 8;
+  while (far < 0) {
+    const double halvings =
+        std::abs(std::log2(std::max(near_bits, 1.0) / edge));
+    const int step =
+        static_cast<int>(std::clamp(std::ceil(halvings / slope), 1.0, 64.0));
+    const int index = std::clamp(near + direction * step, 0, kMaxStepIndex);
+    if (index == near) return near;  // the end of the range
     const double bits = bits_at(index);
     if (inside(bits) || beyond(bits)) {
       far = index;
       far_bits = bits;
       break;
     }
+    slope = std::max(
+        std::abs(std::log2(std::max(near_bits, 1.0) / std::max(bits, 1.0))) /
+            std::abs(index - near),
+        1.0 / 64);
     near = index;
     near_bits = bits;
-    if (index == 0 || index == kMaxStepIndex) return index;  // out of range
   }
+  // Bracketed: bisection down to the index next to the outside one.
   while (std::abs(far - near) > 1) {
     const int mid = (near + far) / 2;
     const double bits = bits_at(mid);

@@ -57,11 +57,14 @@ struct BitsWindow {
 };
 
 // The index nearest `anchor` at which `bits_at` (falling with the index)
-// lies within `window`: `anchor` itself if it does; otherwise steps of 4,
-// 8, 16... away from it until a trial lands inside or beyond, then
-// bisection (one trial per step: usually 3 to 8 in all). If no index lands
-// inside (a window narrower than one index step, or beyond the range), the
-// index of the nearest size found.
+// lies within `window`: `anchor` itself if it does; otherwise it steps
+// towards the window's near edge by as many units as the rate curve
+// measured so far says it takes (1/8 of a halving per unit before the
+// second trial) until a trial lands inside or beyond, then bisects down to
+// the index next to the last one outside. If no index lands inside (a
+// window narrower than one index step, or beyond the range), the index of
+// the nearest size found. (Taking the first trial inside instead cost
+// block mode 1.2 % in bench/rate_control_loss.py: the index moves less.)
 int NearestIndexWithin(int anchor, BitsWindow window,
                        const std::function<double(int)>& bits_at);
 
@@ -112,6 +115,14 @@ class RateController {
   // constant-quality rate, the encoder needed 1.23x). `frames`: the block's.
   BitsWindow LastBlockWindow(int64_t first_frame, int frames) const;
   static constexpr double kLastBlockBand = 0.10;
+  // Block mode, the other blocks after the first second: they keep the
+  // index of the block before while they spend the bits wanted
+  // (wanted_bits_per_frame() x their frames) within this fraction. (A
+  // symmetric band: the search it replaced accepted 95 to 110 %, and
+  // five-sample-rate means drifted over; 3, 7 and 10 % gave 1.222, 1.209,
+  // 1.203 in rate_control_loss.py block at five rates, 0, 7 and 10 of 225
+  // means outside 5 %; 5 %: 1.216, 0.)
+  static constexpr double kBlockShareBand = 0.05;
 
   // The bits the packet starting at `frame` may spend without taking its
   // calendar second over the cap (+23 %, inside the promised 25 %), counting

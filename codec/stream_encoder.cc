@@ -321,81 +321,58 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     }
   };
   if (stream_rate_ && config_.fixed_step_index < 0) {
-    // A block is known whole before it is coded, so it tries indices around
-    // the controller's and keeps the one whose size is nearest the bits
-    // wanted without going over by more than 10 % (steps of 8 indices,
-    // doubled to 16 and 32 while the trials stay on the same side, then
-    // halved down to 1: usually 1 to 5 size-only trials, at most 10; it stops
-    // once a block spends 95 to 110 % of the bits wanted). This keeps the
-    // rate of the seconds close to the target although a block-mode
-    // controller hears back only once per block. Intra blocks too: left at
-    // the controller's index they swung their seconds. Measured with
-    // bench/rate_control_loss.py block: seconds outside 25 % 162 of 1160
-    // with inter blocks only, 54 with intra blocks too, 24 with the search
-    // reaching +-15 indices (still seconds need more), 0 with the doubling
-    // steps; rate / fixed-quantizer rate at equal VPSNR 1.627, 1.309, 1.228,
-    // 1.244. The last block of a second (after the first) instead keeps the
-    // index of the block before while its second still lands near the
-    // target (RateController::LastBlockWindow): 1.242 -> 1.216, five sample
-    // rates 1.255 -> 1.226, 0 seconds outside 25 % either way.
+    // A block is known whole before it is coded, so it is tried (sizes
+    // only, on copies of the group encoders) at a few indices before it is
+    // coded: the index nearest a starting one whose size lands in a window
+    // (NearestIndexWithin: usually 1 to 5 trials). This keeps the seconds
+    // close to the target although a block-mode controller hears back only
+    // once per block. The windows, after the first second (in it the
+    // controller's index and 95 to 110 % of the bits wanted, to find the
+    // operating point):
+    //  - the last block of a second: the index of the block before, while
+    //    its second ends within RateController::LastBlockWindow;
+    //  - the others: the index of the block before, while the block spends
+    //    its share of the rate within kBlockShareBand.
+    // The quality for the bits is best at a constant quantizer: aiming every
+    // block at its own share moved the index between the halves of a second
+    // by 8 units and more. Measured with bench/rate_control_loss.py block
+    // (rate / fixed-quantizer rate at equal VPSNR; seconds outside 25 %;
+    // means outside 5 %): skipping intra blocks 1.627, 162 of 1160, 38 of
+    // 90; a search of +-15 indices 1.228, 24, 7 (still seconds need more);
+    // doubling steps aiming every block at 95-110 % of its share 1.244 /
+    // 1.242, 0, 1 (five sample rates 1.255, 0 of 2900, 3 of 225); with the
+    // last block keeping the index 1.216, 0, 1 (1.226, 0, 4); and the
+    // others too 1.199, 0, 0 (1.209, 0, 0).
     const double wanted = stream_rate_->wanted_bits_per_frame() * frames;
     for (auto& group : groups_) {
       if (group) group->PrepareBlock(input, intra);
     }
     // The trials code on copies and only measure the size; the winner is
     // then coded for real. All share the quantizer-independent part.
-    auto size_at = [&](int index) {
+    auto bits_at = [&](int index) {
       for (int g = 0; g < kNumJointGroups; ++g) {
         if (!groups_[g]) continue;
         GroupEncoder copy(*groups_[g]);
         copy.EncodeBlock(input, intra, index, nullptr, &payloads[g]);
       }
-      return BuildPacket(intra, short_frames, payloads).size();
-    };
-    auto fits = [&](size_t bytes) { return bytes * 8.0 <= 1.1 * wanted; };
-    int best = stream_rate_->step_index();
-    size_t best_bytes = 0;  // size_at(best), measured when searching
-    // Close enough: at most 110 % and at least 95 % of the bits wanted.
-    auto close = [&] {
-      return fits(best_bytes) && best_bytes * 8.0 >= 0.95 * wanted;
-    };
-    // One trial `step` indices towards the bits wanted; true if it landed on
-    // the other side of them (or could not move).
-    auto trial = [&](int step) {
-      const bool under = fits(best_bytes);
-      const int index =
-          std::clamp(best + (under ? -step : step), 0, kMaxStepIndex);
-      if (index == best) return true;
-      const size_t bytes = size_at(index);
-      if ((fits(bytes) && (!under || bytes > best_bytes)) ||
-          (!fits(bytes) && !under && bytes < best_bytes)) {
-        best = index;
-        best_bytes = bytes;
-      }
-      return fits(bytes) != under || (under && bytes * 8.0 >= 0.95 * wanted);
+      return BuildPacket(intra, short_frames, payloads).size() * 8.0;
     };
     const double fs = header_.sample_rate_hz;
     const int64_t second =
         static_cast<int64_t>(std::floor((first + 1e-9) / fs));
-    if (second >= 1 && last_block_index_ >= 0 &&
-        first + frames == FirstFrameOfSecond(second + 1, fs)) {
-      // The last block of a second keeps the index of the block before if
-      // the second still ends within RateController::LastBlockWindow.
-      best = NearestIndexWithin(
-          last_block_index_, stream_rate_->LastBlockWindow(first, frames),
-          [&](int index) { return size_at(index) * 8.0; });
+    int best;
+    if (second < 1 || last_block_index_ < 0) {
+      best = NearestIndexWithin(stream_rate_->step_index(),
+                                {0.95 * wanted, 1.10 * wanted}, bits_at);
+    } else if (first + frames == FirstFrameOfSecond(second + 1, fs)) {
+      best = NearestIndexWithin(last_block_index_,
+                                stream_rate_->LastBlockWindow(first, frames),
+                                bits_at);
     } else {
-      // Steps of 8, doubled up to 32 while the trials stay on the same side
-      // (a still block can need a far finer quantizer than the
-      // controller's), then halved.
-      best_bytes = size_at(best);
-      int step = 8;
-      bool crossed = close() || trial(step);
-      while (!crossed && step < 32) {
-        step *= 2;
-        crossed = close() || trial(step);
-      }
-      for (step /= 2; step >= 1 && !close(); step /= 2) trial(step);
+      constexpr double kShare = RateController::kBlockShareBand;
+      best = NearestIndexWithin(last_block_index_,
+                                {(1 - kShare) * wanted, (1 + kShare) * wanted},
+                                bits_at);
     }
     last_block_index_ = best;
     stream_rate_->SetIndex(best);
