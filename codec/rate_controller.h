@@ -119,9 +119,10 @@ class RateController {
   // index of the block before while they spend the bits wanted
   // (wanted_bits_per_frame() x their frames) within this fraction. (A
   // symmetric band: the search it replaced accepted 95 to 110 %, and
-  // five-sample-rate means drifted over; 3, 7 and 10 % gave 1.222, 1.209,
-  // 1.203 in rate_control_loss.py block at five rates, 0, 7 and 10 of 225
-  // means outside 5 %; 5 %: 1.216, 0.)
+  // five-sample-rate means drifted over. Measured while the first second
+  // still used that search, rate_control_loss.py block at five rates: 3, 5,
+  // 7 and 10 % gave 1.222, 1.216, 1.209, 1.203 with 0, 0, 7 and 10 of 225
+  // means outside 5 %.)
   static constexpr double kBlockShareBand = 0.05;
 
   // The bits the packet starting at `frame` may spend without taking its
