@@ -225,7 +225,10 @@ int Main(int argc, char** argv) {
   }
   int arg = 3;
   if (std::string(argv[arg]) == "--resample") {
-    if (arg + 1 >= argc) return 2;
+    if (arg + 1 >= argc) {
+      std::fprintf(stderr, "--resample needs a rate in Hz\n");
+      return 2;
+    }
     clip = motion::Resample(*clip, std::atof(argv[arg + 1]));
     if (!clip.ok()) {
       std::fprintf(stderr, "%s\n",
