@@ -80,8 +80,9 @@ TEST(LastBlockWindowTest, PaysTheBucketBackWithinTheGuard) {
   EXPECT_NEAR(w.lo, 960, 1e-9);
   EXPECT_NEAR(w.hi, 1200, 1e-9);
   // A first block that spent the whole second's budget and more: emptying
-  // the bucket would take 1700 bits back, so the last block may send
-  // nothing, or up to 100 bits (the second at 3400, bucket 1500 - 300).
+  // the bucket would need the last block to spend 1500 - 1700 < 0 bits, so
+  // it may send nothing, or up to 100 bits (the second then ends at 3400
+  // bits, 10 % over its bucket-emptying 3100).
   rate.Update(800, 15, false);  // second 2: 2300 bits, bucket 100 under
   rate.Update(3300, 15, true);  // bucket 1700 over
   w = rate.LastBlockWindow(105, 15);
