@@ -2,9 +2,10 @@
 // tool for tuning; bench/codec_rd is the benchmark.
 //   codec_probe CLIP.bvh MODE [--resample HZ] TARGET...
 // A TARGET qN is the fixed quantizer index N instead of a rate.
-// Environment: MGROUPS=a,b (groups to code), INTRA=S (intra interval),
-// BLOCK=S (block duration), OUTBVH=FILE (write the decoded clip and, as
-// FILE.orig.bvh, the input), SECONDS=1 (print the bits of every calendar
+// Environment: MGROUPS=a,b (groups to code), GROUPRATES=a=BPS,b=BPS
+// (per-group targets, as mocast encode --group-rates), INTRA=S (intra
+// interval), BLOCK=S (block duration), OUTBVH=FILE (write the decoded clip and,
+// as FILE.orig.bvh, the input), SECONDS=1 (print the bits of every calendar
 // second), FRAMING=1 (print the share of packet bytes outside the group
 // payloads). Each line also gives the worst whole second after the first
 // two against the target and how many are outside +-25 %.
@@ -47,6 +48,14 @@ int main(int argc, char** argv) {
     if (getenv("MGROUPS")) {
       std::string error;
       config.groups = *codec::ParseGroupList(getenv("MGROUPS"), &error);
+    }
+    if (getenv("GROUPRATES")) {
+      std::string error;
+      if (!codec::ParseGroupRates(getenv("GROUPRATES"),
+                                  &config.group_target_bps, &error)) {
+        std::fprintf(stderr, "GROUPRATES: %s\n", error.c_str());
+        return 2;
+      }
     }
     if (getenv("BLOCK")) config.block_duration_s = std::atof(getenv("BLOCK"));
     if (getenv("INTRA")) config.intra_interval_s = std::atof(getenv("INTRA"));

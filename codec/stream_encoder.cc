@@ -1,6 +1,8 @@
 #include "codec/stream_encoder.h"
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -297,6 +299,51 @@ bool StreamEncoder::FitPacketToCap(absl::Span<const double> frame) {
   return bits <= cap;
 }
 
+int StreamEncoder::BlockIndex(RateController& rate, int64_t first, int frames,
+                              int* last_index,
+                              const std::function<double(int)>& bits_at) {
+  // A block is known whole before it is coded, so it is tried (sizes
+  // only, on copies of the group encoders) at a few indices before it is
+  // coded: the index nearest a starting one whose size lands in a window
+  // (NearestIndexWithin: usually 1 to 5 trials). This keeps the seconds
+  // close to the target although a block-mode controller hears back only
+  // once per block. The windows, after the first second (in it the
+  // controller's index and 95 to 110 % of the bits wanted, to find the
+  // operating point):
+  //  - the last block of a second: the index of the block before, while
+  //    its second ends within RateController::LastBlockWindow;
+  //  - the others: the index of the block before, while the block spends
+  //    its share of the rate within kBlockShareBand.
+  // The quality for the bits is best at a constant quantizer: aiming every
+  // block at its own share moved the index between the halves of a second
+  // by 8 units and more. Measured with bench/rate_control_loss.py block
+  // (rate / fixed-quantizer rate at equal VPSNR; seconds outside 25 %;
+  // means outside 5 %): skipping intra blocks 1.627, 162 of 1160, 38 of
+  // 90; a search of +-15 indices 1.228, 24, 7 (still seconds need more);
+  // doubling steps aiming every block at 95-110 % of its share 1.244 /
+  // 1.242, 0, 1 (five sample rates 1.255, 0 of 2900, 3 of 225); with the
+  // last block keeping the index 1.216, 0, 1 (1.226, 0, 4); and the
+  // others too 1.199, 0, 0 (1.209, 0, 0).
+  const double wanted = rate.wanted_bits_per_frame() * frames;
+  const double fs = header_.sample_rate_hz;
+  const int64_t second = static_cast<int64_t>(std::floor((first + 1e-9) / fs));
+  int best;
+  if (second < 1 || *last_index < 0) {
+    best = NearestIndexWithin(rate.step_index(), {0.95 * wanted, 1.10 * wanted},
+                              bits_at);
+  } else if (first + frames == FirstFrameOfSecond(second + 1, fs)) {
+    best = NearestIndexWithin(*last_index, rate.LastBlockWindow(first, frames),
+                              bits_at);
+  } else {
+    constexpr double kShare = RateController::kBlockShareBand;
+    best = NearestIndexWithin(
+        *last_index, {(1 - kShare) * wanted, (1 + kShare) * wanted}, bits_at);
+  }
+  *last_index = best;
+  rate.SetIndex(best);
+  return best;
+}
+
 void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
   const int frames = block_fill_;
   if (frames == 0) return;
@@ -320,63 +367,44 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
                               &packet.reconstruction, &payloads[g]);
     }
   };
-  if (stream_rate_ && config_.fixed_step_index < 0) {
-    // A block is known whole before it is coded, so it is tried (sizes
-    // only, on copies of the group encoders) at a few indices before it is
-    // coded: the index nearest a starting one whose size lands in a window
-    // (NearestIndexWithin: usually 1 to 5 trials). This keeps the seconds
-    // close to the target although a block-mode controller hears back only
-    // once per block. The windows, after the first second (in it the
-    // controller's index and 95 to 110 % of the bits wanted, to find the
-    // operating point):
-    //  - the last block of a second: the index of the block before, while
-    //    its second ends within RateController::LastBlockWindow;
-    //  - the others: the index of the block before, while the block spends
-    //    its share of the rate within kBlockShareBand.
-    // The quality for the bits is best at a constant quantizer: aiming every
-    // block at its own share moved the index between the halves of a second
-    // by 8 units and more. Measured with bench/rate_control_loss.py block
-    // (rate / fixed-quantizer rate at equal VPSNR; seconds outside 25 %;
-    // means outside 5 %): skipping intra blocks 1.627, 162 of 1160, 38 of
-    // 90; a search of +-15 indices 1.228, 24, 7 (still seconds need more);
-    // doubling steps aiming every block at 95-110 % of its share 1.244 /
-    // 1.242, 0, 1 (five sample rates 1.255, 0 of 2900, 3 of 225); with the
-    // last block keeping the index 1.216, 0, 1 (1.226, 0, 4); and the
-    // others too 1.199, 0, 0 (1.209, 0, 0).
-    const double wanted = stream_rate_->wanted_bits_per_frame() * frames;
+  const bool rate_controlled =
+      config_.fixed_step_index < 0 &&
+      (stream_rate_ || std::any_of(group_rate_.begin(), group_rate_.end(),
+                                   [](const auto& r) { return r != nullptr; }));
+  if (rate_controlled) {
     for (auto& group : groups_) {
       if (group) group->PrepareBlock(input, intra);
     }
     // The trials code on copies and only measure the size; the winner is
     // then coded for real. All share the quantizer-independent part.
-    auto bits_at = [&](int index) {
-      for (int g = 0; g < kNumJointGroups; ++g) {
-        if (!groups_[g]) continue;
-        GroupEncoder copy(*groups_[g]);
-        copy.EncodeBlock(input, intra, index, nullptr, &payloads[g]);
-      }
-      return BuildPacket(intra, short_frames, payloads).size() * 8.0;
+    auto payload_at = [&](int g, int index) {
+      GroupEncoder copy(*groups_[g]);
+      copy.EncodeBlock(input, intra, index, nullptr, &payloads[g]);
     };
-    const double fs = header_.sample_rate_hz;
-    const int64_t second =
-        static_cast<int64_t>(std::floor((first + 1e-9) / fs));
-    int best;
-    if (second < 1 || last_block_index_ < 0) {
-      best = NearestIndexWithin(stream_rate_->step_index(),
-                                {0.95 * wanted, 1.10 * wanted}, bits_at);
-    } else if (first + frames == FirstFrameOfSecond(second + 1, fs)) {
-      best = NearestIndexWithin(last_block_index_,
-                                stream_rate_->LastBlockWindow(first, frames),
-                                bits_at);
+    if (stream_rate_) {
+      const int index = BlockIndex(
+          *stream_rate_, first, frames, &last_block_index_[kNumJointGroups],
+          [&](int index) {
+            for (int g = 0; g < kNumJointGroups; ++g) {
+              if (groups_[g]) payload_at(g, index);
+            }
+            return BuildPacket(intra, short_frames, payloads).size() * 8.0;
+          });
+      encode_at(index);
     } else {
-      constexpr double kShare = RateController::kBlockShareBand;
-      best = NearestIndexWithin(last_block_index_,
-                                {(1 - kShare) * wanted, (1 + kShare) * wanted},
-                                bits_at);
+      // Per-group targets: each group's payload (and its length byte, as
+      // AccountPacket counts it) against its own controller.
+      for (int g = 0; g < kNumJointGroups; ++g) {
+        if (!groups_[g] || !group_rate_[g]) continue;
+        BlockIndex(
+            *group_rate_[g], first, frames, &last_block_index_[g],
+            [&](int index) {
+              payload_at(g, index);
+              return (payloads[g].size() + (payloads[g].empty() ? 0 : 1)) * 8.0;
+            });
+      }
+      encode_at(-1);
     }
-    last_block_index_ = best;
-    stream_rate_->SetIndex(best);
-    encode_at(best);
   } else {
     encode_at(-1);
   }

@@ -18,6 +18,8 @@
 #ifndef MOCAST_CODEC_STREAM_ENCODER_H_
 #define MOCAST_CODEC_STREAM_ENCODER_H_
 
+#include <array>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -87,6 +89,11 @@ class StreamEncoder {
   // not fit even at the coarsest (then nothing is sent).
   bool FitPacketToCap(absl::Span<const double> frame);
   void EmitBlock(std::vector<EncodedPacket>* out);
+  // Block mode: the index for the block of `frames` frames from `first`
+  // under `rate`, tried with `bits_at` (its size at an index); sets it as
+  // the controller's and as *last_index.
+  int BlockIndex(RateController& rate, int64_t first, int frames,
+                 int* last_index, const std::function<double(int)>& bits_at);
   int StepIndex(int group) const;
   void AccountPacket(
       const Packet& packet,
@@ -106,7 +113,13 @@ class StreamEncoder {
   motion::FrameMatrix block_;  // pending frames of the current block
   int block_fill_ = 0;
   int block_target_ = 0;  // frames of the current block (BlockFramesFrom)
-  int last_block_index_ = -1;  // the index of the last rate-controlled block
+  // Block mode: the index of the last rate-controlled block, per group
+  // (per-group targets) and for the stream (the last entry).
+  std::array<int, motion::kNumJointGroups + 1> last_block_index_ = [] {
+    std::array<int, motion::kNumJointGroups + 1> a;
+    a.fill(-1);
+    return a;
+  }();
   int64_t total_bytes_ = 0;
   static constexpr int kNoWarning = -2;
   static constexpr int kStreamWarning = -1;

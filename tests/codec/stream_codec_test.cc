@@ -626,6 +626,48 @@ TEST(StreamCodecTest, PerGroupTargets) {
   EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
 }
 
+// Per-group targets hold like a stream target, in both modes: the mean of
+// each group after the first second within 5 % and every whole second after
+// the first two within 25 % (counted as the group's subset packets, whose
+// headers add a byte or three to its payload). Block mode had no block
+// search for per-group targets: the left arm spent 16 % under 3000 bit/s
+// and one second 33 % under.
+TEST(StreamCodecTest, PerGroupTargetsHoldTheirRates) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
+  const double fs = clip.sample_rate_hz;
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    EncoderConfig c;
+    c.mode = mode;
+    c.group_target_bps[static_cast<int>(motion::JointGroup::kLeftArm)] = 3000;
+    c.group_target_bps[static_cast<int>(motion::JointGroup::kRightArm)] = 1000;
+    c.groups = GroupBit(motion::JointGroup::kLeftArm) |
+               GroupBit(motion::JointGroup::kRightArm);
+    const Encoded e = Encode(clip, c);
+    ASSERT_TRUE(e.warning.empty()) << e.warning;
+    for (auto [group, target] :
+         {std::pair{motion::JointGroup::kLeftArm, 3000.0},
+          std::pair{motion::JointGroup::kRightArm, 1000.0}}) {
+      SCOPED_TRACE(absl::StrCat(CodecModeName(mode), " ",
+                                motion::JointGroupName(group)));
+      const int seconds = static_cast<int>(clip.num_frames() / fs);
+      std::vector<double> bits(seconds + 1, 0.0);
+      double after_first = 0;
+      for (const Packet& p : e.packets) {
+        const double b =
+            SelectGroups(AsBytes(p.bytes), GroupBit(group)).value().size() *
+            8.0;
+        bits[static_cast<int>(p.first_frame / fs)] += b;
+        if (p.first_frame >= fs) after_first += b;
+      }
+      EXPECT_NEAR(after_first / (clip.duration_s() - 1), target, 0.05 * target);
+      for (int s = 2; s < seconds; ++s) {
+        EXPECT_NEAR(bits[s], target, 0.25 * target) << "second " << s;
+      }
+    }
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+  }
+}
+
 TEST(StreamCodecTest, HigherRateGivesHigherQuality) {
   const motion::Clip clip = BundledClip();
   for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
