@@ -92,28 +92,32 @@ double RateController::measured_bps() const {
                            : 0.0;
 }
 
+int64_t RateController::SecondOf(int64_t frame) const {
+  return static_cast<int64_t>(std::floor((frame + 1e-9) / sample_rate_hz_));
+}
+
+double RateController::SecondBudget(int64_t second) const {
+  return target_bps_ / sample_rate_hz_ *
+         static_cast<double>(FirstFrameOfSecond(second + 1, sample_rate_hz_) -
+                             FirstFrameOfSecond(second, sample_rate_hz_));
+}
+
+double RateController::SpentIn(int64_t second) const {
+  return second == second_ ? second_bits_ : 0.0;
+}
+
 double RateController::CapBits(int64_t frame) const {
-  const int64_t second =
-      static_cast<int64_t>(std::floor((frame + 1e-9) / sample_rate_hz_));
+  const int64_t second = SecondOf(frame);
   if (second < 1) return std::numeric_limits<double>::infinity();
-  const double budget =
-      target_bps_ / sample_rate_hz_ *
-      static_cast<double>(FirstFrameOfSecond(second + 1, sample_rate_hz_) -
-                          FirstFrameOfSecond(second, sample_rate_hz_));
-  const double spent = second == second_ ? second_bits_ : 0.0;
-  return (1 + kCapBand) * budget - spent;
+  return (1 + kCapBand) * SecondBudget(second) - SpentIn(second);
 }
 
 BitsWindow RateController::LastBlockWindow(int64_t first_frame,
                                            int frames) const {
-  const int64_t second =
-      static_cast<int64_t>(std::floor((first_frame + 1e-9) / sample_rate_hz_));
+  const int64_t second = SecondOf(first_frame);
   const double per_frame = target_bps_ / sample_rate_hz_;
-  const double budget =
-      per_frame *
-      static_cast<double>(FirstFrameOfSecond(second + 1, sample_rate_hz_) -
-                          FirstFrameOfSecond(second, sample_rate_hz_));
-  const double spent = second == second_ ? second_bits_ : 0.0;
+  const double budget = SecondBudget(second);
+  const double spent = SpentIn(second);
   // The bucket holds this second's earlier packets already: the second ends
   // with the bucket empty if this block spends its own budget less the
   // bucket.
@@ -216,9 +220,7 @@ bool RateController::RestOfSecond(SecondRest* rest) const {
   const int64_t left = end - total_frames_;
   if (second_ < 1 || left <= 0) return false;
   rest->frames = left;
-  rest->budget =
-      target_bps_ / sample_rate_hz_ *
-      static_cast<double>(end - FirstFrameOfSecond(second_, sample_rate_hz_));
+  rest->budget = SecondBudget(second_);
   // The intra packets due in it (every frames_per_intra_ frames after the
   // last one).
   rest->intras = 0;
@@ -322,8 +324,7 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   // In the first second adapt three times faster.
   const double warmup = total_frames_ < sample_rate_hz_ ? 3.0 : 1.0;
 
-  const int64_t second =
-      static_cast<int64_t>(std::floor((first_frame + 1e-9) / sample_rate_hz_));
+  const int64_t second = SecondOf(first_frame);
   if (second != second_) {
     second_ = second;
     second_bits_ = 0;

@@ -155,6 +155,11 @@ class RateController {
     double budget;   // bits of the whole second at the target
   };
   bool RestOfSecond(SecondRest* rest) const;
+  // The calendar second of `frame`; a second's bits at the target; the bits
+  // spent in it so far (0 unless it is the current one).
+  int64_t SecondOf(int64_t frame) const;
+  double SecondBudget(int64_t second) const;
+  double SpentIn(int64_t second) const;
   // Bits of the rest at a constant index, and with the index moving from
   // index_ by `per_packet` units each packet (its speed limit).
   double RestBits(const SecondRest& rest, double index) const;
