@@ -7,8 +7,10 @@
 // interval), BLOCK=S (block duration), OUTBVH=FILE (write the decoded clip and,
 // as FILE.orig.bvh, the input), SECONDS=1 (print the bits of every calendar
 // second), FRAMING=1 (print the share of packet bytes outside the group
-// payloads). Each line also gives the worst whole second after the first
-// two against the target and how many are outside +-25 %.
+// payloads), LENGTH=1 (tell the encoder the clip's length, as mocast encode
+// does: EncoderConfig::total_frames). Each line also gives the worst whole
+// second after the first two against the target and how many are outside +-25
+// %.
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -59,6 +61,9 @@ int main(int argc, char** argv) {
     }
     if (getenv("BLOCK")) config.block_duration_s = std::atof(getenv("BLOCK"));
     if (getenv("INTRA")) config.intra_interval_s = std::atof(getenv("INTRA"));
+    if (getenv("LENGTH") && std::string(getenv("LENGTH")) == "1") {
+      config.total_frames = clip->num_frames();
+    }
     absl::StatusOr<bench::CodecRun> run = bench::RunMocastCodec(*clip, config);
     if (!run.ok()) {
       std::fprintf(stderr, "%s\n", std::string(run.status().message()).c_str());

@@ -20,9 +20,14 @@ namespace mocast::client {
 absl::StatusOr<EncodeSummary> EncodeClipToFile(
     const motion::Clip& clip, const codec::EncoderConfig& config,
     const std::string& out_path) {
-  ASSIGN_OR_RETURN(
-      std::unique_ptr<codec::StreamEncoder> encoder,
-      codec::StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config));
+  // A file's length is known before its first frame: the rate control
+  // lands the mean of a short clip with it (EncoderConfig::total_frames).
+  codec::EncoderConfig with_length = config;
+  if (with_length.total_frames <= 0)
+    with_length.total_frames = clip.num_frames();
+  ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
+                   codec::StreamEncoder::Create(
+                       clip.skeleton, clip.sample_rate_hz, with_length));
   motion::Clip decoded;
   decoded.skeleton = clip.skeleton;
   decoded.sample_rate_hz = clip.sample_rate_hz;

@@ -24,7 +24,10 @@ struct EncodeSummary {
 };
 
 // Encodes `clip` and writes the .mcs file to `out_path`; measures the
-// reconstruction against the clip. InvalidArgument for a bad config.
+// reconstruction against the clip. The encoder is told the clip's length
+// (unless `config.total_frames` is set), which lands the mean rate of short
+// clips (codec::EncoderConfig::total_frames). InvalidArgument for a bad
+// config.
 absl::StatusOr<EncodeSummary> EncodeClipToFile(
     const motion::Clip& clip, const codec::EncoderConfig& config,
     const std::string& out_path);

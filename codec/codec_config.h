@@ -74,6 +74,13 @@ struct EncoderConfig {
   // frames; every second is cut into the fewest such blocks, of lengths
   // that differ by at most one: StreamEncoder).
   double block_duration_s = 0.5;
+  // The stream's length in frames when it is known before the first frame
+  // (a file), else 0 (a live stream). Not in the bitstream. Low-delay mode
+  // then budgets the last, partial second for its frames and guards the
+  // mean over the last 2 s, so that it lands on the target also for clips
+  // of a few seconds (RateController::SetEndFrame); block mode ignores it.
+  // Frames past it are still coded, as in a live stream's last second.
+  int64_t total_frames = 0;
 };
 
 }  // namespace mocast::codec

@@ -96,10 +96,20 @@ int64_t RateController::SecondOf(int64_t frame) const {
   return static_cast<int64_t>(std::floor((frame + 1e-9) / sample_rate_hz_));
 }
 
+void RateController::SetEndFrame(int64_t end_frame) {
+  end_frame_ = end_frame > 0 ? end_frame : -1;
+}
+
+int64_t RateController::EndOfSecond(int64_t second) const {
+  const int64_t next = FirstFrameOfSecond(second + 1, sample_rate_hz_);
+  return end_frame_ > 0 ? std::min(next, end_frame_) : next;
+}
+
 double RateController::SecondBudget(int64_t second) const {
   return target_bps_ / sample_rate_hz_ *
-         static_cast<double>(FirstFrameOfSecond(second + 1, sample_rate_hz_) -
-                             FirstFrameOfSecond(second, sample_rate_hz_));
+         static_cast<double>(std::max<int64_t>(
+             EndOfSecond(second) - FirstFrameOfSecond(second, sample_rate_hz_),
+             0));
 }
 
 double RateController::SpentIn(int64_t second) const {
@@ -215,22 +225,23 @@ double RateController::IntraGain() const {
                     kMaxGain);
 }
 
+int64_t RateController::IntrasDueBefore(int64_t end) const {
+  // Every frames_per_intra_ frames after the last one.
+  if (last_intra_frame_ < 0) return 0;
+  const int64_t after = total_frames_ - last_intra_frame_;  // >= 1
+  const int64_t next = last_intra_frame_ + (after + frames_per_intra_ - 1) /
+                                               frames_per_intra_ *
+                                               frames_per_intra_;
+  return next < end ? (end - 1 - next) / frames_per_intra_ + 1 : 0;
+}
+
 bool RateController::RestOfSecond(SecondRest* rest) const {
-  const int64_t end = FirstFrameOfSecond(second_ + 1, sample_rate_hz_);
+  const int64_t end = EndOfSecond(second_);
   const int64_t left = end - total_frames_;
   if (second_ < 1 || left <= 0) return false;
   rest->frames = left;
   rest->budget = SecondBudget(second_);
-  // The intra packets due in it (every frames_per_intra_ frames after the
-  // last one).
-  rest->intras = 0;
-  if (last_intra_frame_ >= 0) {
-    const int64_t after = total_frames_ - last_intra_frame_;  // >= 1
-    const int64_t next = last_intra_frame_ + (after + frames_per_intra_ - 1) /
-                                                 frames_per_intra_ *
-                                                 frames_per_intra_;
-    if (next < end) rest->intras = (end - 1 - next) / frames_per_intra_ + 1;
-  }
+  rest->intras = IntrasDueBefore(end);
   return true;
 }
 
@@ -280,17 +291,41 @@ double RateController::IndexForRestBits(const SecondRest& rest,
   return 0.5 * (lo + hi);
 }
 
-double RateController::GuardIndex(double index) const {
-  SecondRest rest;
-  if (!RestOfSecond(&rest)) return index;
-  const double high = (1 + kGuardBand) * rest.budget - second_bits_;
-  const double low = (1 - kGuardBand) * rest.budget - second_bits_;
+double RateController::IndexWithin(const SecondRest& rest, double index,
+                                   double low, double high) const {
   if (high <= 0) return kMaxStepIndex;
   if (RestBits(rest, index) > high) return IndexForRestBits(rest, high);
   if (low > 0 && RestBits(rest, index) < low) {
     return IndexForRestBits(rest, low);
   }
   return index;
+}
+
+double RateController::GuardIndex(double index) const {
+  SecondRest rest;
+  if (!RestOfSecond(&rest)) return index;
+  return IndexWithin(rest, index, (1 - kGuardBand) * rest.budget - second_bits_,
+                     (1 + kGuardBand) * rest.budget - second_bits_);
+}
+
+double RateController::EndGuardIndex(double index) const {
+  const int64_t first_counted = FirstFrameOfSecond(1, sample_rate_hz_);
+  const int64_t left = end_frame_ - total_frames_;
+  if (end_frame_ <= 0 || left <= 0 || total_frames_ < first_counted ||
+      left >= timing_.drain_s * sample_rate_hz_) {
+    return index;
+  }
+  SecondRest rest;
+  rest.frames = left;
+  rest.intras = IntrasDueBefore(end_frame_);
+  const double per_frame = target_bps_ / sample_rate_hz_;
+  // The bucket counts from the first second on (it is emptied there): the
+  // mean lands on the target if the rest spends its frames' share less the
+  // bucket.
+  const double zero = per_frame * static_cast<double>(left) - bucket_bits_;
+  const double band =
+      kEndBand * per_frame * static_cast<double>(end_frame_ - first_counted);
+  return IndexWithin(rest, index, zero - band, zero + band);
 }
 
 double RateController::RescueIndex(double index) const {
@@ -368,7 +403,9 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       (aim - index_f_) * std::min(1.0, seconds * warmup / timing_.correct_s);
   index_f_ = std::clamp(index_f_, 0.0, static_cast<double>(kMaxStepIndex));
   // The guard bends the slow loop's index for the rest of this second only.
-  double next = GuardIndex(index_f_);
+  // The guard on the stream's mean first: the second's guard has the last
+  // word (its promise is the stricter one).
+  double next = GuardIndex(EndGuardIndex(index_f_));
   next = std::clamp(next, index_ - kMaxFinerStep, index_ + kMaxCoarserStep);
   if (timing_.rescue) next = RescueIndex(next);
   next = std::clamp(next, 0.0, static_cast<double>(kMaxStepIndex));

@@ -95,6 +95,22 @@ class RateController {
   int step_index() const { return index_; }
   double target_bps() const { return target_bps_; }
 
+  // The stream ends after frame `end_frame` - 1 (a file: its length is known
+  // before the first packet; a live stream never calls this; <= 0: unknown).
+  // The last calendar second is then budgeted for the frames it has, and in
+  // the last drain_s a second guard holds the rest of the stream so that its
+  // mean after the first second ends within kEndBand of the target (the
+  // second's guard still has the last word). Without it a clip of a few
+  // seconds missed its mean by up to 10 %: the intra packet that opens its
+  // last, partial second is a third to half of that part's bits at low
+  // rates. Reasoned for one packet per frame (low delay): block mode keeps
+  // its index across blocks, and with this its means got worse.
+  void SetEndFrame(int64_t end_frame);
+  static constexpr double kEndBand = 0.03;
+  // The frame after the last of calendar second `second`: the first of the
+  // next, or the end of the stream if that comes first.
+  int64_t EndOfSecond(int64_t second) const;
+
   // Accounts for one packet of `bits` covering `frames` frames.
   void Update(int64_t bits, int frames, bool intra);
 
@@ -167,9 +183,16 @@ class RateController {
   // The index at which the rest spends `bits` (bisection; RestBits falls
   // with the index).
   double IndexForRestBits(const SecondRest& rest, double bits) const;
+  // `index` unless `rest` would spend outside [low, high] bits at it, then
+  // the index spending the nearer edge (the coarsest if high <= 0).
+  double IndexWithin(const SecondRest& rest, double index, double low,
+                     double high) const;
   // The index for the rest of the second: `index` unless that would end the
   // second outside the guard band, then the index ending it on the edge.
   double GuardIndex(double index) const;
+  // Within drain_s of a known end: the same for the rest of the stream and
+  // its mean after the first second, within kEndBand of the target.
+  double EndGuardIndex(double index) const;
   // `index` (already within the speed limit) unless even moving at the
   // limit from here the second would end beyond the rescue band: then the
   // index that ends it on that edge, however far.
@@ -177,6 +200,8 @@ class RateController {
   // Moves index_ to `index`, rescaling the bit models to it.
   void Rescale(int index);
   double IntraGain() const;
+  // Intra packets due among frames [total_frames_, end).
+  int64_t IntrasDueBefore(int64_t end) const;
 
   RateControllerTiming timing_;
   double target_bps_;
@@ -188,6 +213,7 @@ class RateController {
   int index_;
 
   double bucket_bits_ = 0;  // spent minus budget so far
+  int64_t end_frame_ = -1;  // the stream's length, if known
   int64_t second_ = -1;     // calendar second of the last packet
   double second_bits_ = 0;  // bits spent in it so far
   int64_t last_intra_frame_ = -1;

@@ -125,6 +125,10 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
   const RateControllerTiming timing = header_.mode == CodecMode::kBlock
                                           ? RateControllerTiming::Block()
                                           : RateControllerTiming::LowDelay();
+  // A known length helps the low-delay controller's mean on short clips
+  // (RateController::SetEndFrame); block mode keeps its index across blocks,
+  // and with the length its means measured worse (bench/README.md).
+  const bool low_delay = header_.mode == CodecMode::kLowDelay;
   // A fixed quantizer needs no rate control.
   const bool fixed = config_.fixed_step_index >= 0;
   bool per_group = false;
@@ -139,6 +143,9 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
       group_rate_[static_cast<int>(g)] = std::make_unique<RateController>(
           t > 0 ? t : 1e-3, fs, frames_per_intra_,
           static_cast<int>(header_.skeleton.group_channels(g).size()), timing);
+      if (low_delay) {
+        group_rate_[static_cast<int>(g)]->SetEndFrame(config_.total_frames);
+      }
     }
   }
   if (!per_group && !fixed) {
@@ -150,6 +157,7 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
     }
     stream_rate_ = std::make_unique<RateController>(
         config_.target_bps, fs, frames_per_intra_, channels, timing);
+    if (low_delay) stream_rate_->SetEndFrame(config_.total_frames);
   }
   if (header_.mode == CodecMode::kBlock) {
     block_.resize(header_.block_frames, header_.skeleton.num_channels());

@@ -90,5 +90,56 @@ TEST(LastBlockWindowTest, PaysTheBucketBackWithinTheGuard) {
   EXPECT_NEAR(w.hi, 100, 1e-9);
 }
 
+// 3000 bit/s at 30 Hz, one packet per frame, an intra packet every 30.
+RateController LowDelayController(int64_t end_frame) {
+  RateController rate(3000, 30, 30, 10, RateControllerTiming::LowDelay());
+  rate.SetEndFrame(end_frame);
+  return rate;
+}
+
+// The first second at the target: an intra packet and 29 predicted ones.
+void FirstSecondOnTarget(RateController& rate) {
+  rate.Update(1100, 1, /*intra=*/true);
+  for (int f = 1; f < 30; ++f) rate.Update(69, 1, false);
+}
+
+TEST(KnownEndTest, TheLastSecondIsBudgetedForItsFrames) {
+  RateController live = LowDelayController(0);
+  RateController file = LowDelayController(40);  // second 1 has 10 frames
+  FirstSecondOnTarget(live);
+  FirstSecondOnTarget(file);
+  EXPECT_EQ(live.EndOfSecond(1), 60);
+  EXPECT_EQ(file.EndOfSecond(1), 40);
+  // The cap is 23 % over the second's budget: 3000 bits, or 1000 for the
+  // 10 frames the file has.
+  EXPECT_NEAR(live.CapBits(30), 1.23 * 3000, 1e-9);
+  EXPECT_NEAR(file.CapBits(30), 1.23 * 1000, 1e-9);
+  live.Update(600, 1, true);
+  file.Update(600, 1, true);
+  EXPECT_NEAR(file.CapBits(31), 1.23 * 1000 - 600, 1e-9);
+}
+
+// The last 10 frames have 1000 bits, and the intra packet due at their start
+// spent 1100 in the first second: at the index the live stream keeps, the
+// rest would spend about 1700, the mean after the first second 70 % over.
+// Knowing the end, the controller goes coarser before the intra packet and
+// keeps going while the rest is over.
+TEST(KnownEndTest, TheRestIsGuardedSoThatTheMeanLands) {
+  RateController live = LowDelayController(0);
+  RateController file = LowDelayController(40);
+  FirstSecondOnTarget(live);
+  FirstSecondOnTarget(file);
+  EXPECT_GE(file.step_index(), live.step_index() + 4);  // the speed limit
+  const int before = file.step_index();
+  live.Update(600, 1, true);
+  file.Update(600, 1, true);
+  EXPECT_GT(file.step_index(), before);
+  for (int f = 31; f < 35; ++f) {
+    live.Update(69, 1, false);
+    file.Update(69, 1, false);
+  }
+  EXPECT_GT(file.step_index(), live.step_index());
+}
+
 }  // namespace
 }  // namespace mocast::codec

@@ -249,9 +249,11 @@ TEST(StreamCodecTest, IntraOnRequest) {
 
 // Mean rate within 5 % of the target (after the first second) and every
 // second after the first two within 25 %.
-void ExpectRateAccuracy(const motion::Clip& clip, CodecMode mode, double target,
+void ExpectRateAccuracy(const motion::Clip& clip, const EncoderConfig& config,
                         bool per_second = true) {
-  const Encoded e = Encode(clip, Config(mode, target));
+  const CodecMode mode = config.mode;
+  const double target = config.target_bps;
+  const Encoded e = Encode(clip, config);
   ASSERT_TRUE(e.warning.empty()) << e.warning;
   const double fs = clip.sample_rate_hz;
   const int seconds = static_cast<int>(clip.num_frames() / fs);
@@ -271,6 +273,11 @@ void ExpectRateAccuracy(const motion::Clip& clip, CodecMode mode, double target,
   }
 }
 
+void ExpectRateAccuracy(const motion::Clip& clip, CodecMode mode, double target,
+                        bool per_second = true) {
+  ExpectRateAccuracy(clip, Config(mode, target), per_second);
+}
+
 TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
   motion::SyntheticSource source(motion::MotionType::kDance, 3);
   const motion::Clip synthetic = source.Generate(30 * 40);
@@ -280,6 +287,29 @@ TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
   }
   for (double target : {2000.0, 8000.0, 32000.0, 64000.0}) {
     ExpectRateAccuracy(real, CodecMode::kLowDelay, target);
+  }
+}
+
+// A file's length is known before its first frame (EncoderConfig::
+// total_frames, as mocast encode sets it): low-delay mode then lands the mean
+// of a clip of a few seconds, although the intra packet opening its last,
+// partial second is a large share of that part's bits. The bundled clip cut
+// to 2.1 s at 30 Hz spent 13 to 34 % over after the first second without the
+// length (1500 to 12000 bit/s), 0.0 to 2.2 % over with it; cut to 2.4 s
+// at its own 120 Hz, 11 to 14 % and 0.8 to 4.8 %.
+TEST(StreamCodecTest, AKnownLengthLandsTheMeanOfAShortClip) {
+  const motion::Clip bundled = BundledClip();
+  for (double rate : {30.0, 120.0}) {
+    motion::Clip clip = motion::Resample(bundled, rate).value();
+    const int frames =
+        static_cast<int>(std::lround((rate == 30 ? 2.1 : 2.4) * rate));
+    clip.frames = clip.frames.topRows(frames).eval();
+    for (double target : {1500.0, 3000.0, 12000.0}) {
+      SCOPED_TRACE(absl::StrCat(rate, " Hz, ", frames, " frames"));
+      EncoderConfig config = Config(CodecMode::kLowDelay, target);
+      config.total_frames = clip.num_frames();
+      ExpectRateAccuracy(clip, config);
+    }
   }
 }
 

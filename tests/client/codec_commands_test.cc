@@ -1,0 +1,56 @@
+#include "client/codec_commands.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "codec/byte_io.h"
+#include "codec/mcs_file.h"
+#include "gtest/gtest.h"
+#include "motion/bvh.h"
+#include "motion/resample.h"
+
+namespace mocast::client {
+namespace {
+
+// A file's length is known before its first frame, and `mocast encode`
+// tells the encoder (codec::EncoderConfig::total_frames): the bundled clip
+// cut to 2.1 s at 30 Hz, at 3000 bit/s in low-delay mode, spent 26 % over
+// the target after the first second without it (3796 bit/s: the intra packet at
+// 2 s opens a last second of 3 frames), 3012 with it.
+TEST(EncodeClipToFileTest, TheMeanOfAShortClipLandsOnTheTarget) {
+  motion::Clip clip =
+      motion::Resample(motion::ReadBvhFile(std::string(MOCAST_TEST_DATA_DIR) +
+                                           "/cmu-max_131_01.bvh")
+                           .value(),
+                       30)
+          .value();
+  clip.frames = clip.frames.topRows(63).eval();
+  codec::EncoderConfig config;
+  config.mode = codec::CodecMode::kLowDelay;
+  config.target_bps = 3000;
+  const std::string path =
+      absl::StrCat(::testing::TempDir(), "/mocast_encode_", getpid(), ".mcs");
+  absl::StatusOr<EncodeSummary> summary = EncodeClipToFile(clip, config, path);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)),
+                          std::istreambuf_iterator<char>());
+  std::remove(path.c_str());
+  absl::StatusOr<codec::McsFile> file = codec::ReadMcs(codec::AsBytes(bytes));
+  ASSERT_TRUE(file.ok()) << file.status();
+  ASSERT_EQ(file->packets.size(), 63u);  // one packet per frame
+  double after_first = 0;
+  for (size_t f = 30; f < file->packets.size(); ++f) {
+    after_first += 8.0 * file->packets[f].size();
+  }
+  EXPECT_NEAR(after_first / (33 / 30.0), 3000, 0.05 * 3000);
+}
+
+}  // namespace
+}  // namespace mocast::client
