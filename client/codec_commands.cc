@@ -10,6 +10,7 @@
 #include "client/commands.h"
 #include "codec/byte_io.h"
 #include "codec/mcs_file.h"
+#include "codec/rate_controller.h"
 #include "codec/stream_encoder.h"
 #include "metrics/clip_quality.h"
 #include "motion/bvh.h"
@@ -61,8 +62,19 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
   }
   EncodeSummary s;
   s.frames = clip.num_frames();
+  const int64_t first_counted =
+      codec::FirstFrameOfSecond(1, clip.sample_rate_hz);
+  int64_t bytes_after_1s = 0;
   for (const codec::Packet& p : packets) {
     s.packet_bytes += static_cast<int64_t>(p.bytes.size());
+    s.empty_packets += p.bytes.empty();
+    if (p.first_frame >= first_counted) {
+      bytes_after_1s += static_cast<int64_t>(p.bytes.size());
+    }
+  }
+  if (clip.num_frames() > first_counted) {
+    s.bps_after_1s = bytes_after_1s * 8.0 * clip.sample_rate_hz /
+                     static_cast<double>(clip.num_frames() - first_counted);
   }
   s.file_bytes = static_cast<int64_t>(file.size());
   s.bps = clip.duration_s() > 0 ? s.packet_bytes * 8 / clip.duration_s() : 0;
@@ -181,13 +193,16 @@ void AddEncodeCommand(CLI::App& app) {
                                : absl::StrFormat("target %.0f bit/s", rate);
     std::printf(
         "%s: %lld frames, mode %s, %s\n"
-        "rate:        %.1f bit/s (%lld packet bytes; file %lld bytes)\n"
+        "rate:        %.1f bit/s (%lld packet bytes, %lld packets of 0 bytes; "
+        "file %lld bytes)\n"
+        "after 1 s:   %.1f bit/s\n"
         "stream PSNR: %.2f dB   VPSNR: %.2f dB\n"
         "translation: PSNR %.2f dB   VPSNR %.2f dB\n",
         out.c_str(), static_cast<long long>(s->frames), mode.c_str(),
         setting.c_str(), s->bps, static_cast<long long>(s->packet_bytes),
-        static_cast<long long>(s->file_bytes), s->psnr_db, s->vpsnr_db,
-        s->translation_psnr_db, s->translation_vpsnr_db);
+        static_cast<long long>(s->empty_packets),
+        static_cast<long long>(s->file_bytes), s->bps_after_1s, s->psnr_db,
+        s->vpsnr_db, s->translation_psnr_db, s->translation_vpsnr_db);
   });
 }
 

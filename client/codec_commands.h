@@ -16,7 +16,14 @@ struct EncodeSummary {
   int64_t packet_bytes = 0;  // all packets (what a rate counts)
   int64_t file_bytes = 0;    // the .mcs file, with header and framing
   double bps = 0;            // packet_bytes * 8 / duration
-  double psnr_db = 0;        // stream (rotation DOFs); inf if exact
+  // The mean after the first second (the rate promise's measure): packet
+  // bytes from frame ceil(rate) on, over their duration; 0 for a clip of a
+  // second or less.
+  double bps_after_1s = 0;
+  // Packets of 0 bytes (a frame with nothing to send; stored in the file as
+  // the two bytes 00 00, FORMAT.md).
+  int64_t empty_packets = 0;
+  double psnr_db = 0;  // stream (rotation DOFs); inf if exact
   double vpsnr_db = 0;
   double translation_psnr_db = 0;
   double translation_vpsnr_db = 0;

@@ -45,11 +45,19 @@ TEST(EncodeClipToFileTest, TheMeanOfAShortClipLandsOnTheTarget) {
   absl::StatusOr<codec::McsFile> file = codec::ReadMcs(codec::AsBytes(bytes));
   ASSERT_TRUE(file.ok()) << file.status();
   ASSERT_EQ(file->packets.size(), 63u);  // one packet per frame
+  // A frame that sent nothing is a packet of 0 bytes, stored as 00 00.
+  const std::string empty("\0\0", 2);
   double after_first = 0;
-  for (size_t f = 30; f < file->packets.size(); ++f) {
-    after_first += 8.0 * file->packets[f].size();
+  int64_t empties = 0;
+  for (size_t f = 0; f < file->packets.size(); ++f) {
+    const bool nothing = file->packets[f] == empty;
+    empties += nothing;
+    if (f >= 30 && !nothing) after_first += 8.0 * file->packets[f].size();
   }
   EXPECT_NEAR(after_first / (33 / 30.0), 3000, 0.05 * 3000);
+  // The summary `mocast encode` prints measures the same.
+  EXPECT_NEAR(summary->bps_after_1s, after_first / (33 / 30.0), 1e-9);
+  EXPECT_EQ(summary->empty_packets, empties);
 }
 
 }  // namespace
