@@ -132,6 +132,7 @@ int Main(int argc, char** argv) {
   std::string path = MOCAST_DEFAULT_SPEED_CLIP;
   double min_seconds = 2;
   double target_bps = 16000;
+  std::string only;
   app.add_option("clip", path,
                  "BVH clip to loop (default: " MOCAST_DEFAULT_SPEED_CLIP ")");
   app.add_option("--seconds", min_seconds,
@@ -140,6 +141,12 @@ int Main(int argc, char** argv) {
   app.add_option("--target-bps", target_bps,
                  "target rate of the low-delay and block modes")
       ->check(CLI::PositiveNumber);
+  app.add_option("--mode", only,
+                 "measure only this mode (low-delay, block or lossless)")
+      ->check([](const std::string& m) {
+        return codec::ParseCodecMode(m) ? std::string()
+                                        : "low-delay, block or lossless";
+      });
   CLI11_PARSE(app, argc, argv);
 
   absl::StatusOr<motion::Clip> clip = motion::ReadBvhFile(path);
@@ -158,6 +165,7 @@ int Main(int argc, char** argv) {
   for (codec::CodecMode mode :
        {codec::CodecMode::kLowDelay, codec::CodecMode::kBlock,
         codec::CodecMode::kLossless}) {
+    if (!only.empty() && codec::ParseCodecMode(only) != mode) continue;
     codec::EncoderConfig config;
     config.mode = mode;
     config.target_bps = target_bps;

@@ -18,7 +18,7 @@ int32_t WithMantissa(RangeDecoder& decoder, Context& ctx, int c,
     if (c >= 2) {
       m = (m << 1) |
           static_cast<uint32_t>(decoder.DecodeBit(ctx.mantissa_lo[c][hi]));
-      if (c >= 3) m = (m << (c - 2)) | decoder.DecodeBypass(c - 2);
+      if (c >= 3) m = (m << (c - 2)) | decoder.DecodeUniform(c - 2);
     }
   }
   // c <= 30, so m < 2^31.

@@ -37,7 +37,7 @@ void EncodeMantissa(RangeEncoder& encoder, Context& ctx, int c, uint32_t m) {
   if (c == 1) return;
   encoder.EncodeBit(ctx.mantissa_lo[c][hi], (m >> (c - 2)) & 1);
   if (c == 2) return;
-  encoder.EncodeBypass(m & ((1u << (c - 2)) - 1u), c - 2);
+  encoder.EncodeUniform(m & ((1u << (c - 2)) - 1u), c - 2);
 }
 
 }  // namespace

@@ -79,6 +79,27 @@ class RangeDecoder {
   // bits into calls works.
   uint32_t DecodeBypass(int num_bits);
 
+  // Mirrors RangeEncoder::EncodeUniform (num_bits clamped to 0..32; the
+  // same split into calls as the encoder's).
+  uint32_t DecodeUniform(int num_bits) {
+    num_bits = num_bits < 0 ? 0 : num_bits > 32 ? 32 : num_bits;
+    uint32_t value = 0;
+    while (num_bits > 0) {
+      const int k = num_bits < 16 ? num_bits : 16;
+      num_bits -= k;
+      range_ >>= k;
+      uint32_t chunk = code_ / range_;
+      if ((chunk >> k) != 0) {  // only in a corrupt stream
+        corrupt_ = true;
+        chunk = (1u << k) - 1u;
+      }
+      code_ -= chunk * range_;
+      value = (value << k) | chunk;
+      Normalize();
+    }
+    return value;
+  }
+
   // Multi-symbol decoding, in two steps mirroring RangeEncoder::EncodeSymbol:
   //   uint32_t target = dec.DecodeSymbolTarget(total_bits);
   //   ... find the symbol with cum <= target < cum + freq ...

@@ -85,6 +85,24 @@ class RangeEncoder {
   // then DecodeBypass(3).
   void EncodeBypass(uint32_t value, int num_bits);
 
+  // The low `num_bits` (0..32) bits of `value` as uniform symbols: the top
+  // min(num_bits, 16) bits first, then the next up to 16, each chunk c of k
+  // bits as range >>= k, low += range * c (EncodeSymbol(c, 1, k)). One
+  // division per chunk in the decoder instead of a step per bit. Unlike
+  // EncodeBypass, the split into calls is part of what is coded.
+  void EncodeUniform(uint32_t value, int num_bits) {
+    assert(num_bits >= 0 && num_bits <= 32);
+    num_bits = std::clamp(num_bits, 0, 32);
+    while (num_bits > 0) {
+      const int k = num_bits < 16 ? num_bits : 16;
+      num_bits -= k;
+      const uint32_t chunk = (value >> num_bits) & ((1u << k) - 1u);
+      range_ >>= k;
+      low_ += uint64_t{range_} * chunk;
+      Normalize();
+    }
+  }
+
   // Codes a symbol occupying [cum, cum + freq) of an alphabet whose
   // frequencies sum to 2^total_bits. Requires 1 <= total_bits <= 16,
   // freq >= 1 and cum + freq <= 2^total_bits (asserted; in release builds

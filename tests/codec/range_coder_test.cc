@@ -136,6 +136,52 @@ TEST(RangeCoderTest, BypassBitsByHand) {
   EXPECT_TRUE(dec.ok());
 }
 
+// A uniform value is the format's symbol of 2^k values of frequency 1, in
+// chunks of 16 bits from the top (codec/FORMAT.md): the same bytes as those
+// symbols, and back.
+TEST(RangeCoderTest, UniformValuesAreSymbolsOfSixteenBitsFromTheTop) {
+  std::vector<uint8_t> a, b;
+  RangeEncoder uniform(&a), symbols(&b);
+  AdaptiveBit m1, m2;
+  uniform.EncodeBit(m1, 1);
+  symbols.EncodeBit(m2, 1);
+  uniform.EncodeUniform(0x2B, 7);
+  symbols.EncodeSymbol(0x2B, 1, 7);
+  uniform.EncodeUniform(0xBEEF5, 20);  // 16 bits, then 4
+  symbols.EncodeSymbol(0xBEEF, 1, 16);
+  symbols.EncodeSymbol(0x5, 1, 4);
+  uniform.EncodeUniform(0xDEADBEEF, 32);
+  symbols.EncodeSymbol(0xDEAD, 1, 16);
+  symbols.EncodeSymbol(0xBEEF, 1, 16);
+  uniform.EncodeUniform(0, 0);  // nothing
+  uniform.Finish();
+  symbols.Finish();
+  EXPECT_EQ(a, b);
+  RangeDecoder dec(a);
+  AdaptiveBit m3;
+  EXPECT_EQ(dec.DecodeBit(m3), 1);
+  EXPECT_EQ(dec.DecodeUniform(7), 0x2Bu);
+  EXPECT_EQ(dec.DecodeUniform(20), 0xBEEF5u);
+  EXPECT_EQ(dec.DecodeUniform(32), 0xDEADBEEFu);
+  EXPECT_EQ(dec.DecodeUniform(0), 0u);
+  EXPECT_TRUE(dec.ok());
+}
+
+// Bytes that no encoder wrote: every value stays within its width and the
+// decoder says the stream is corrupt rather than misbehave.
+TEST(RangeCoderTest, UniformValuesOfGarbageStayInRange) {
+  const std::vector<uint8_t> bytes(64, 0xFF);
+  RangeDecoder dec(bytes);
+  for (int i = 0; i < 200; ++i) {
+    const int k = 1 + i % 32;
+    const uint32_t v = dec.DecodeUniform(k);
+    if (k < 32) {
+      EXPECT_EQ(v >> k, 0u) << k;
+    }
+  }
+  EXPECT_FALSE(dec.ok());
+}
+
 TEST(RangeCoderTest, BypassBitsMayBeSplitDifferently) {
   std::vector<uint8_t> out;
   RangeEncoder enc(&out);
@@ -192,10 +238,11 @@ TEST(RangeCoderTest, AppendsAfterExistingBytesAndChainsStreams) {
 
 // A random script of coder operations, replayed by encoder and decoder.
 struct Op {
-  enum Kind { kBit, kFixedBit, kBypass, kSymbol } kind;
-  int model = 0;       // kBit
-  uint32_t param = 0;  // p0 (kFixedBit), bits (kBypass), total bits (kSymbol)
-  uint32_t value = 0;  // bit, bypass value or symbol index
+  enum Kind { kBit, kFixedBit, kBypass, kSymbol, kUniform } kind;
+  int model = 0;  // kBit
+  // p0 (kFixedBit), bits (kBypass, kUniform), total bits (kSymbol)
+  uint32_t param = 0;
+  uint32_t value = 0;  // bit, bypass or uniform value, or symbol index
 };
 
 // A small alphabet per total 2^total_bits: n = min(total_bits + 1, 6)
@@ -216,7 +263,7 @@ std::vector<Op> RandomScript(uint32_t seed, int n) {
   std::vector<Op> ops;
   for (int i = 0; i < n; ++i) {
     Op op;
-    op.kind = static_cast<Op::Kind>(rng() % 4);
+    op.kind = static_cast<Op::Kind>(rng() % 5);
     switch (op.kind) {
       case Op::kBit:
         op.model = rng() % 4;
@@ -228,6 +275,7 @@ std::vector<Op> RandomScript(uint32_t seed, int n) {
         op.value = rng() % 2;
         break;
       case Op::kBypass:
+      case Op::kUniform:
         op.param = rng() % 33;
         op.value = op.param == 32 ? rng() : rng() & ((1u << op.param) - 1u);
         break;
@@ -256,6 +304,9 @@ std::vector<uint8_t> EncodeScript(const std::vector<Op>& ops) {
       case Op::kBypass:
         enc.EncodeBypass(op.value, op.param);
         break;
+      case Op::kUniform:
+        enc.EncodeUniform(op.value, op.param);
+        break;
       case Op::kSymbol: {
         uint32_t cum, freq;
         SymbolRange(op.value, op.param, &cum, &freq);
@@ -283,6 +334,9 @@ size_t DecodeScript(const std::vector<Op>& ops, RangeDecoder* dec) {
         break;
       case Op::kBypass:
         got = dec->DecodeBypass(op.param);
+        break;
+      case Op::kUniform:
+        got = dec->DecodeUniform(op.param);
         break;
       case Op::kSymbol: {
         const uint32_t target = dec->DecodeSymbolTarget(op.param);

@@ -765,11 +765,12 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
     EXPECT_EQ(h->skeleton.joint_group(j), clip.skeleton.joint_group(j));
   }
-  // Unknown major versions: the next one, version 3 (models reset to 1/2),
-  // version 2 (whose low-delay predictor breaks ties differently) and
-  // version 1 (whose lossless payload codes differently).
+  // Unknown major versions: the next one, version 4 (mantissa bits one by
+  // one), version 3 (models reset to 1/2), version 2 (whose low-delay
+  // predictor breaks ties differently) and version 1 (whose lossless payload
+  // codes differently).
   EXPECT_EQ(static_cast<uint8_t>(bytes[4]), kBitstreamMajorVersion);
-  for (uint8_t major : {5, 3, 2, 1}) {
+  for (uint8_t major : {6, 4, 3, 2, 1}) {
     std::string other = bytes;
     other[4] = static_cast<char>(major);
     EXPECT_THAT(ParseStreamHeader(AsBytes(other)).status().message(),

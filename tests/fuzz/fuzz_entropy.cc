@@ -52,7 +52,7 @@ void DecodeGarbage(absl::Span<const uint8_t> bytes) {
     RangeDecoder dec(bytes);
     AdaptiveBit bits[3];
     for (size_t i = 0; i < n; ++i) {
-      switch (i % 4) {
+      switch (i % 5) {
         case 0:
           dec.DecodeBit(bits[i % 3]);
           break;
@@ -71,6 +71,12 @@ void DecodeGarbage(absl::Span<const uint8_t> bytes) {
         case 3:
           dec.DecodeBitWithProbability(static_cast<uint32_t>(i * 977));
           break;
+        case 4: {
+          const int num_bits = static_cast<int>(i % 33);
+          const uint32_t v = dec.DecodeUniform(num_bits);
+          if (num_bits < 32 && v >> num_bits != 0) abort();
+          break;
+        }
       }
     }
     if (dec.position() > bytes.size()) abort();
