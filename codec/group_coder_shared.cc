@@ -96,8 +96,9 @@ const double* DstBasis::For(int m) {
 void DstI(const double* in, double* out, int m, DstBasis* basis) {
   const double* matrix = basis->For(m);
   // Trailing zero inputs add nothing: skip them (the decoder's coefficients
-  // are mostly zero past the last significant one). Adding exact zeros would
-  // not change a sum, so the result is the same bit for bit.
+  // are mostly zero past the last significant one). Where the sums split
+  // depends on how many are left, but encoder and decoder transform the same
+  // inputs, so they compute the same bits.
   int used = m;
   while (used > 0 && in[used - 1] == 0.0) --used;
   // Four running sums (n mod 4), added pairwise at the end: the adds of one
