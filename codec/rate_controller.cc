@@ -102,7 +102,10 @@ void RateController::SetEndFrame(int64_t end_frame) {
 
 int64_t RateController::EndOfSecond(int64_t second) const {
   const int64_t next = FirstFrameOfSecond(second + 1, sample_rate_hz_);
-  return end_frame_ > 0 ? std::min(next, end_frame_) : next;
+  // Past a known end (a stream longer than it said) seconds are whole again.
+  return end_frame_ > 0 && total_frames_ < end_frame_
+             ? std::min(next, end_frame_)
+             : next;
 }
 
 double RateController::SecondBudget(int64_t second) const {

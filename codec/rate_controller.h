@@ -108,7 +108,8 @@ class RateController {
   void SetEndFrame(int64_t end_frame);
   static constexpr double kEndBand = 0.03;
   // The frame after the last of calendar second `second`: the first of the
-  // next, or the end of the stream if that comes first.
+  // next, or the end of the stream if that comes first (and has not been
+  // passed: frames past a known end are budgeted as a live stream's).
   int64_t EndOfSecond(int64_t second) const;
 
   // Accounts for one packet of `bits` covering `frames` frames.

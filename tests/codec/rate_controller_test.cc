@@ -117,6 +117,12 @@ TEST(KnownEndTest, TheLastSecondIsBudgetedForItsFrames) {
   live.Update(600, 1, true);
   file.Update(600, 1, true);
   EXPECT_NEAR(file.CapBits(31), 1.23 * 1000 - 600, 1e-9);
+  // A stream that runs past its stated end: from there its seconds are whole
+  // again, and its packets are not starved by a budget of the frames it
+  // said it had.
+  for (int f = 31; f < 45; ++f) file.Update(69, 1, false);
+  EXPECT_EQ(file.EndOfSecond(1), 60);
+  EXPECT_NEAR(file.CapBits(45), 1.23 * 3000 - (600 + 14 * 69), 1e-9);
 }
 
 // The last 10 frames have 1000 bits, and the intra packet due at their start
