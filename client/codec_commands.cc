@@ -24,8 +24,9 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
   // A file's length is known before its first frame: the rate control
   // lands the mean of a short clip with it (EncoderConfig::total_frames).
   codec::EncoderConfig with_length = config;
-  if (with_length.total_frames <= 0)
+  if (with_length.total_frames <= 0) {
     with_length.total_frames = clip.num_frames();
+  }
   ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
                    codec::StreamEncoder::Create(
                        clip.skeleton, clip.sample_rate_hz, with_length));
