@@ -399,7 +399,9 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
                                        timing_.drain_s),
                  0.25, 4.0);
   wanted_bits_per_frame_ = wanted;
-  inter_gain_ = std::clamp(8.0 * expected / channels_, kMinGain, kMaxGain);
+  inter_gain_ = std::clamp(
+      8.0 * expected / (gain_channels_ > 0 ? gain_channels_ : channels_),
+      kMinGain, kMaxGain);
   // The slow loop: towards the index at which the model spends `wanted`.
   const double aim = index_ + inter_gain_ * std::log2(expected / wanted);
   index_f_ +=

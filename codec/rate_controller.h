@@ -93,6 +93,17 @@ class RateController {
                  int channels, RateControllerTiming timing);
 
   int step_index() const { return index_; }
+
+  // The channels under this controller whose input moved in the last second
+  // (at least 1), for the gain's bits per channel-sample: a still channel
+  // spends nothing at any quantizer. Counting the still channels of a hand
+  // that barely moves (a per-group target) made the model assume the hand's
+  // bits double every 6 index units finer; the model inflated itself each
+  // time the index moved finer and held the hand at a coarse quantizer far
+  // under its target. Used for per-group targets only: for the stream
+  // target it measured worse at 45 dB (codec_rd --quick low-delay / P at
+  // 30 Hz 1.291 -> 1.314).
+  void SetGainChannels(int channels) { gain_channels_ = std::max(channels, 1); }
   double target_bps() const { return target_bps_; }
 
   // The stream ends after frame `end_frame` - 1 (a file: its length is known
@@ -209,6 +220,7 @@ class RateController {
   double sample_rate_hz_;
   int frames_per_intra_;
   int channels_;
+  int gain_channels_ = -1;  // SetGainChannels; -1: channels_
   double wanted_bits_per_frame_;
   double index_f_;
   int index_;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -236,6 +237,7 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
                        header_.skeleton.ChannelLabel(c), " is not finite"));
     }
   }
+  CountMovingChannels(frame);
   if (header_.mode == CodecMode::kBlock) {
     if (block_fill_ == 0) {
       block_target_ = BlockFramesFrom(
@@ -276,6 +278,32 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   AccountPacket(packet.packet, payloads);
   out->push_back(std::move(packet));
   return absl::OkStatus();
+}
+
+void StreamEncoder::CountMovingChannels(absl::Span<const double> frame) {
+  const bool per_group =
+      std::any_of(group_rate_.begin(), group_rate_.end(),
+                  [](const auto& r) { return r != nullptr; });
+  if (!per_group) return;
+  const int channels = static_cast<int>(frame.size());
+  if (previous_input_.empty()) {
+    previous_input_.assign(frame.begin(), frame.end());
+    last_moved_.assign(channels, std::numeric_limits<int64_t>::min() / 2);
+  }
+  for (int c = 0; c < channels; ++c) {
+    if (frame[c] != previous_input_[c]) last_moved_[c] = frames_in_;
+    previous_input_[c] = frame[c];
+  }
+  const double window = header_.sample_rate_hz;  // one second of frames
+  for (JointGroup g : motion::kAllJointGroups) {
+    RateController* rate = group_rate_[static_cast<int>(g)].get();
+    if (rate == nullptr) continue;
+    int moving = 0;
+    for (int c : header_.skeleton.group_channels(g)) {
+      moving += static_cast<double>(frames_in_ - last_moved_[c]) < window;
+    }
+    rate->SetGainChannels(moving);
+  }
 }
 
 bool StreamEncoder::FitPacketToCap(absl::Span<const double> frame) {

@@ -88,6 +88,9 @@ class StreamEncoder {
   // 32... units coarser (trials on copies) until it fits; false if it does
   // not fit even at the coarsest (then nothing is sent).
   bool FitPacketToCap(absl::Span<const double> frame);
+  // Per-group targets: tells each group's controller how many of its
+  // channels moved in the last second.
+  void CountMovingChannels(absl::Span<const double> frame);
   void EmitBlock(std::vector<EncodedPacket>* out);
   // Block mode: the index for the block of `frames` frames from `first`
   // under `rate`, tried with `bits_at` (its size at an index); sets it as
@@ -121,6 +124,10 @@ class StreamEncoder {
     return a;
   }();
   int64_t total_bytes_ = 0;
+  // Per-group targets: the last input frame and, per channel, the last frame
+  // at which it changed (RateController::SetGainChannels).
+  std::vector<double> previous_input_;
+  std::vector<int64_t> last_moved_;
   static constexpr int kNoWarning = -2;
   static constexpr int kStreamWarning = -1;
   int warning_group_ = kNoWarning;  // the group whose target is out of reach

@@ -435,6 +435,39 @@ TEST(StreamCodecTest, UnreachableTargetIsReportedOnce) {
   EXPECT_TRUE(ok.warning.empty());
 }
 
+// A hand that barely moves spends next to nothing on predicted frames at
+// any quantizer: its intra packets are most of its bits, so a target above
+// what they take at the finest quantizer is reported. The low-delay bit
+// model counted every channel of the group in its bits per channel-sample,
+// so it assumed the bits double every 6 index units finer, inflated itself
+// whenever the index moved finer and held the hand at a coarse quantizer:
+// the bundled cmu-daz_16_36 looped 8 times at 30 Hz, left hand at 1000
+// bit/s, spent 324 bit/s without a report (now 505, reported; the finest
+// quantizer spends about 496).
+TEST(StreamCodecTest, AStillGroupAtItsOwnTargetReachesTheFinestQuantizer) {
+  const motion::Clip once =
+      motion::Resample(BundledClip("cmu-daz_16_36.bvh"), 30).value();
+  motion::Clip clip = once;
+  clip.frames.resize(8 * once.num_frames(), once.num_channels());
+  for (int k = 0; k < 8; ++k) {
+    clip.frames.middleRows(k * once.num_frames(), once.num_frames()) =
+        once.frames;
+  }
+  const motion::JointGroup hand = motion::JointGroup::kLeftHand;
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    SCOPED_TRACE(CodecModeName(mode));
+    EncoderConfig c;
+    c.mode = mode;
+    c.group_target_bps[static_cast<int>(hand)] = 1000;
+    c.groups = GroupBit(hand);
+    const Encoded e = Encode(clip, c);
+    EXPECT_THAT(e.warning, HasSubstr("is above what group left_hand needs at "
+                                     "the finest quantizer"));
+    EXPECT_GT(e.bps, 450);
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+  }
+}
+
 // At the finest quantizer float32 input has only so many bits to send: a
 // target above that is reported like one below the coarsest.
 TEST(StreamCodecTest, TargetAboveTheFinestQuantizerIsReported) {
