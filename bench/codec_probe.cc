@@ -7,9 +7,11 @@
 // interval), BLOCK=S (block duration), OUTBVH=FILE (write the decoded clip and,
 // as FILE.orig.bvh, the input), SECONDS=1 (print the bits of every calendar
 // second), FRAMING=1 (print the share of packet bytes outside the group
-// payloads), LENGTH=1 (tell the encoder the clip's length, as mocast encode
-// does: EncoderConfig::total_frames). Each line also gives the worst whole
-// second after the first two against the target and how many are outside +-25
+// payloads; with GROUPRATES also each group's rate after the first second,
+// as its controller counts it), LENGTH=1 (tell the encoder the clip's length,
+// as mocast encode does: EncoderConfig::total_frames). Each line also gives the
+// worst whole second after the first two against the target and how many are
+// outside +-25
 // %.
 #include <cstdio>
 #include <cstdlib>
@@ -97,6 +99,16 @@ int main(int argc, char** argv) {
           static_cast<double>(run->payloads) / clip->num_frames(),
           static_cast<double>(run->bytes - run->framing_bytes) /
               clip->num_frames());
+    }
+    if (getenv("GROUPRATES")) {
+      for (motion::JointGroup g : motion::kAllJointGroups) {
+        const double t = config.group_target_bps[static_cast<int>(g)];
+        if (t <= 0) continue;
+        const double r = run->group_bps_after_1s[static_cast<int>(g)];
+        std::printf("  %-10s target %6.0f  after 1 s %8.1f (%+.1f %%)\n",
+                    std::string(motion::JointGroupName(g)).c_str(), t, r,
+                    100 * (r / t - 1));
+      }
     }
     if (getenv("OUTBVH")) {
       (void)motion::WriteBvhFile(run->decoded, getenv("OUTBVH"));

@@ -41,9 +41,13 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
               codec::ParsePacket(codec::AsBytes(p.packet.bytes));
           view.ok()) {
         int64_t payload = 0;
-        for (const auto& span : view->payloads) {
+        for (int g = 0; g < motion::kNumJointGroups; ++g) {
+          const auto& span = view->payloads[g];
           payload += static_cast<int64_t>(span.size());
           run.payloads += !span.empty();
+          if (p.packet.first_frame >= first_second && !span.empty()) {
+            run.group_bps_after_1s[g] += 8.0 * (span.size() + 1);
+          }
         }
         run.framing_bytes +=
             static_cast<int64_t>(p.packet.bytes.size()) - payload;
@@ -79,6 +83,7 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
   const double rest_s =
       (clip.num_frames() - first_second) / clip.sample_rate_hz;
   run.bps_after_1s = rest_s > 0 ? bytes_after_1s * 8.0 / rest_s : run.bps;
+  for (double& g : run.group_bps_after_1s) g = rest_s > 0 ? g / rest_s : 0;
   run.rate_warning = encoder->rate_warning();
   ASSIGN_OR_RETURN(metrics::ClipQuality quality,
                    metrics::MeasureClipQuality(clip, run.decoded));

@@ -6,11 +6,13 @@
 #ifndef MOCAST_BENCH_MOCAST_CODEC_RUNNER_H_
 #define MOCAST_BENCH_MOCAST_CODEC_RUNNER_H_
 
+#include <array>
 #include <string>
 
 #include "absl/status/statusor.h"
 #include "codec/codec_config.h"
 #include "motion/clip.h"
+#include "motion/joint_group.h"
 
 namespace mocast::bench {
 
@@ -26,6 +28,10 @@ struct CodecRun {
   // Packet bits by the second their first frame falls in (the last entry
   // may be a partial second).
   std::vector<double> bits_per_second;
+  // Per group (by JointGroup), after the first second: payload bytes plus
+  // a length byte for each non-empty payload, x 8, over the time (what a
+  // per-group rate controller counts).
+  std::array<double, motion::kNumJointGroups> group_bps_after_1s{};
   std::string rate_warning;
   motion::Clip decoded;
 };
