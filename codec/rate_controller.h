@@ -7,9 +7,10 @@
 // bits) and `intra` bits per intra packet (averaged over intra packets);
 // the expected rate is their mix at the configured intra interval. One index
 // unit scales the bits by 2^(-1/gain), gain = 8 x bits per channel-sample
-// (6..64; for intra packets from their own bits). When the index moves, the
-// averages are rescaled to the new index by that model, so bits measured at
-// different indices stay comparable.
+// (6..64; for intra packets from their own bits; with per-group targets the
+// channels counted are those that moved, SetGainChannels). When the index
+// moves, the averages are rescaled to the new index by that model, so bits
+// measured at different indices stay comparable.
 //
 // The index starts where the target's bits per channel-sample put the
 // median development clip (1 bit at a 1 degree step, 14 index units finer per
