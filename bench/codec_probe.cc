@@ -3,16 +3,15 @@
 //   codec_probe CLIP.bvh MODE [--resample HZ] TARGET...
 // A TARGET qN is the fixed quantizer index N instead of a rate.
 // Environment: MGROUPS=a,b (groups to code), GROUPRATES=a=BPS,b=BPS
-// (per-group targets, as mocast encode --group-rates), INTRA=S (intra
-// interval), BLOCK=S (block duration), OUTBVH=FILE (write the decoded clip and,
-// as FILE.orig.bvh, the input), SECONDS=1 (print the bits of every calendar
-// second), FRAMING=1 (print the share of packet bytes outside the group
-// payloads; with GROUPRATES also each group's rate after the first second,
-// as its controller counts it), LENGTH=1 (tell the encoder the clip's length,
-// as mocast encode does: EncoderConfig::total_frames). Each line also gives the
-// worst whole second after the first two against the target and how many are
-// outside +-25
-// %.
+// (per-group targets, as mocast encode --group-rates; each group's rate
+// after the first second is then printed as its controller counts it),
+// INTRA=S (intra interval), BLOCK=S (block duration), OUTBVH=FILE (write the
+// decoded clip and, as FILE.orig.bvh, the input), SECONDS=1 (print the bits
+// of every calendar second), FRAMING=1 (print the share of packet bytes
+// outside the group payloads), LENGTH=1 (tell the encoder the clip's length,
+// as mocast encode does: EncoderConfig::total_frames). Each line also gives
+// the worst whole second after the first two against the target and how
+// many are outside +-25 %.
 #include <cstdio>
 #include <cstdlib>
 #include <string>

@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "codec/byte_io.h"
 #include "codec/packet.h"
+#include "codec/rate_controller.h"
 #include "codec/stream_decoder.h"
 #include "codec/stream_encoder.h"
 #include "metrics/clip_quality.h"
@@ -24,7 +25,9 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
   run.decoded.skeleton = clip.skeleton;
   run.decoded.sample_rate_hz = clip.sample_rate_hz;
   run.decoded.frames.setZero(clip.num_frames(), clip.num_channels());
-  const int64_t first_second = static_cast<int64_t>(clip.sample_rate_hz);
+  // The first frame of calendar second 1 (the rate promise's seconds).
+  const int64_t first_second =
+      codec::FirstFrameOfSecond(1, clip.sample_rate_hz);
   int64_t bytes_after_1s = 0;
   std::vector<codec::EncodedPacket> packets;
   motion::FrameMatrix decoded;

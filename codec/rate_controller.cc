@@ -92,8 +92,12 @@ double RateController::measured_bps() const {
                            : 0.0;
 }
 
+int64_t SecondOfFrame(int64_t frame, double sample_rate_hz) {
+  return static_cast<int64_t>(std::floor((frame + 1e-9) / sample_rate_hz));
+}
+
 int64_t RateController::SecondOf(int64_t frame) const {
-  return static_cast<int64_t>(std::floor((frame + 1e-9) / sample_rate_hz_));
+  return SecondOfFrame(frame, sample_rate_hz_);
 }
 
 void RateController::SetEndFrame(int64_t end_frame) {

@@ -42,6 +42,7 @@
 #ifndef MOCAST_CODEC_RATE_CONTROLLER_H_
 #define MOCAST_CODEC_RATE_CONTROLLER_H_
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 
@@ -50,6 +51,8 @@ namespace mocast::codec {
 // The first frame of calendar second `second` (frame n is at n / rate
 // seconds): the seconds every rate promise is kept in.
 int64_t FirstFrameOfSecond(int64_t second, double sample_rate_hz);
+// The calendar second frame `frame` falls in.
+int64_t SecondOfFrame(int64_t frame, double sample_rate_hz);
 
 // A range of packet sizes in bits.
 struct BitsWindow {
@@ -94,6 +97,7 @@ class RateController {
                  int channels, RateControllerTiming timing);
 
   int step_index() const { return index_; }
+  double target_bps() const { return target_bps_; }
 
   // The channels under this controller whose input moved in the last second
   // (at least 1), for the gain's bits per channel-sample: a still channel
@@ -105,7 +109,6 @@ class RateController {
   // target it measured worse at 45 dB (codec_rd --quick low-delay / P at
   // 30 Hz 1.291 -> 1.314).
   void SetGainChannels(int channels) { gain_channels_ = std::max(channels, 1); }
-  double target_bps() const { return target_bps_; }
 
   // The stream ends after frame `end_frame` - 1 (a file: its length is known
   // before the first packet; a live stream never calls this; <= 0: unknown).

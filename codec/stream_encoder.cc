@@ -132,12 +132,11 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
   const bool low_delay = header_.mode == CodecMode::kLowDelay;
   // A fixed quantizer needs no rate control.
   const bool fixed = config_.fixed_step_index >= 0;
-  bool per_group = false;
-  for (double t : config_.group_target_bps) per_group |= t > 0 && !fixed;
+  for (double t : config_.group_target_bps) per_group_ |= t > 0 && !fixed;
   for (JointGroup g : motion::kAllJointGroups) {
     if (!HasGroup(header_.groups, g)) continue;
     groups_[static_cast<int>(g)] = std::make_unique<GroupEncoder>(header_, g);
-    if (per_group) {
+    if (per_group_) {
       // A group without a target of its own gets the coarsest quantizer
       // (a tiny target drives it there).
       const double t = config_.group_target_bps[static_cast<int>(g)];
@@ -149,7 +148,7 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
       }
     }
   }
-  if (!per_group && !fixed) {
+  if (!per_group_ && !fixed) {
     int channels = 0;
     for (JointGroup g : motion::kAllJointGroups) {
       if (HasGroup(header_.groups, g)) {
@@ -281,10 +280,7 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
 }
 
 void StreamEncoder::CountMovingChannels(absl::Span<const double> frame) {
-  const bool per_group =
-      std::any_of(group_rate_.begin(), group_rate_.end(),
-                  [](const auto& r) { return r != nullptr; });
-  if (!per_group) return;
+  if (!per_group_) return;
   const int channels = static_cast<int>(frame.size());
   if (previous_input_.empty()) {
     previous_input_.assign(frame.begin(), frame.end());
@@ -362,7 +358,7 @@ int StreamEncoder::BlockIndex(RateController& rate, int64_t first, int frames,
   // others too 1.199, 0, 0 (1.209, 0, 0).
   const double wanted = rate.wanted_bits_per_frame() * frames;
   const double fs = header_.sample_rate_hz;
-  const int64_t second = static_cast<int64_t>(std::floor((first + 1e-9) / fs));
+  const int64_t second = SecondOfFrame(first, fs);
   int best;
   if (second < 1 || *last_index < 0) {
     best = NearestIndexWithin(rate.step_index(), {0.95 * wanted, 1.10 * wanted},
@@ -403,11 +399,7 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
                               &packet.reconstruction, &payloads[g]);
     }
   };
-  const bool rate_controlled =
-      config_.fixed_step_index < 0 &&
-      (stream_rate_ || std::any_of(group_rate_.begin(), group_rate_.end(),
-                                   [](const auto& r) { return r != nullptr; }));
-  if (rate_controlled) {
+  if (stream_rate_ || per_group_) {
     for (auto& group : groups_) {
       if (group) group->PrepareBlock(input, intra);
     }

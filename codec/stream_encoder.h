@@ -110,6 +110,7 @@ class StreamEncoder {
   std::unique_ptr<RateController> stream_rate_;
   std::array<std::unique_ptr<RateController>, motion::kNumJointGroups>
       group_rate_;
+  bool per_group_ = false;  // group_rate_ holds them (not at a fixed step)
   int64_t frames_in_ = 0;
   int64_t next_intra_frame_ = 0;
   bool intra_requested_ = true;
