@@ -53,8 +53,8 @@ double ChannelHistory::Predict(bool rotation) const {
   for (size_t b = best; b-- > 0;) {
     if (cost[b] < cost[best]) best = b;
   }
-  const double velocity =
-      rotation ? motion::WrappedDifference(r1, r2) : r1 - r2;
+  double velocity = rotation ? motion::WrappedDifference(r1, r2) : r1 - r2;
+  if (last_magnitude == 0) velocity *= kZeroLevelVelocityDamping;
   const double p = r1 + kBetas[best] * velocity;
   return rotation ? motion::WrapAngle(p) : p;
 }

@@ -46,13 +46,26 @@ double TranslationUnitsPerDegree(const motion::Skeleton& skeleton);
 // among kBetas by the smallest decayed sum of past |errors| on the
 // reconstruction (so the decoder makes the same choice; ties to the largest).
 inline constexpr std::array<double, 3> kBetas = {0.0, 0.5, 1.0};
+// After a frame whose level was 0 (no news of the channel) the velocity term
+// is damped by this factor. Without it a run of zero levels (a coarse step,
+// a skipped packet) reconstructs the last velocity again and again, and the
+// predictor's costs, measured on those reconstructions, keep choosing it: a
+// limb drifts on until its error passes the dead zone (at the coarsest step
+// 117 degrees). Measured with codec_rd --quick, low-delay / P at 35 / 45 /
+// 55 dB, 30 Hz: 1.322 / 1.291 / 1.232 undamped, 1.266 / 1.270 / 1.221 at
+// 0.9, 1.229 / 1.258 / 1.221 at 0.85, 1.189 / 1.251 / 1.221 at 0.75, 1.203
+// / 1.268 / 1.237 at 0.65, 1.209 / 1.295 / 1.255 at 0.5 (native 1.386 /
+// 1.305 / 1.228 -> 1.139 / 1.244 / 1.223 at 0.75).
+inline constexpr double kZeroLevelVelocityDamping = 0.75;
 
 struct ChannelHistory {
   double r1 = 0;   // last reconstruction (rotations wrapped to [-180, 180))
   double r2 = 0;   // the one before
   int frames = 0;  // reconstructions since the last intra frame, up to 2
   std::array<double, kBetas.size()> cost{};
-  uint32_t last_magnitude = 0;  // |k| of the last coded residual
+  // |k| of the last coded level (an intra value's or a residual's);
+  // Predict damps the velocity after a 0.
+  uint32_t last_magnitude = 0;
   // Block mode: |level| of each coefficient of the previous block, and its
   // count of significant coefficients.
   std::vector<uint32_t> previous_block;

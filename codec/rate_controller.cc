@@ -39,6 +39,22 @@ constexpr double kCapBand = 0.23;
 // 25 %; without it a synthetic dance at 500 bit/s, where three frames in four
 // send nothing, had a second 26 % over).
 constexpr double kSparsePackets = 4.0;
+// The guard and the rescue estimate the predicted packets of the rest of a
+// second from the model scaled by what the second's predicted packets spent
+// against it, with a prior of this many packets at the model. From the model
+// alone, a second that went still after sparse seconds (the model averages
+// over kSparsePackets packets with bits, slowly when most are empty) looked
+// on budget while its packets sent nothing: with the predictor's velocity
+// damped after zero levels (bitstream 6), the bundled clip at 24 Hz and 750
+// bit/s ended such a second 25.3 % under. Measured with
+// bench/rate_control_loss.py low-delay, lengths known (seconds outside 25 %,
+// means outside 5 %; rate / fixed-quantizer rate): from the model alone 0 of
+// 1160 / 2 of 90 / 1.282, at 500-1000 bit/s and five rates 3 of 1705 / 12 of
+// 130 / 1.486, at five rates 1 of 2900 / 4 of 225 / 1.264; with a prior of 4
+// packets 0 / 1 / 1.295, 0 / 6 / 1.504, 1 / 2 / 1.275; of 8 packets 0 / 2 /
+// 1.293, 0 / 8 / 1.480, 0 / 4 / 1.272. Block mode measured the same with or
+// without it (1.199, 0 of 1160, 0 of 90).
+constexpr double kMismatchPackets = 8.0;
 // The first index, from the target's bits per channel-sample b: kBaseIndex
 // (a 1 degree step: 180 * 2^((i - 228) / 8) = 1) at b = 1, kIndexPerDoubling
 // finer per doubling of b. Fitted on fixed-quantizer runs of the development
@@ -254,7 +270,7 @@ bool RateController::RestOfSecond(SecondRest* rest) const {
 
 double RateController::RestBits(const SecondRest& rest, double index) const {
   // The models are at index_.
-  return std::max(inter_long_, 0.0) *
+  return std::max(inter_long_, 0.0) * rest_inter_scale_ *
              static_cast<double>(rest.frames - rest.intras) *
              Scale(index - index_, inter_gain_) +
          std::max(intra_bits_, 0.0) * static_cast<double>(rest.intras) *
@@ -281,7 +297,7 @@ double RateController::RampedRestBits(const SecondRest& rest,
       std::clamp(index_ + per_packet, 0.0, static_cast<double>(kMaxStepIndex));
   // The intra packets, where they fall, are not known to the frame: the
   // predicted frames take the mean scale, an intra packet the first one.
-  return std::max(inter_long_, 0.0) * inter *
+  return std::max(inter_long_, 0.0) * rest_inter_scale_ * inter *
              static_cast<double>(rest.frames - rest.intras) /
              static_cast<double>(rest.frames) +
          std::max(intra_bits_, 0.0) * static_cast<double>(rest.intras) *
@@ -370,8 +386,13 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   if (second != second_) {
     second_ = second;
     second_bits_ = 0;
+    second_inter_bits_ = second_inter_model_ = 0;
   }
   second_bits_ += static_cast<double>(bits);
+  if (!intra && inter_long_ >= 0) {
+    second_inter_bits_ += static_cast<double>(bits);
+    second_inter_model_ += inter_long_ * frames;
+  }
 
   if (intra) {
     intra_bits_ = intra_bits_ < 0 ? bits : 0.5 * intra_bits_ + 0.5 * bits;
@@ -393,6 +414,13 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
                                   : inter_long_ + a * (per_frame - inter_long_);
   }
   const double inter = std::max(inter_long_, 0.0);
+  // The guard's estimate of the rest of this second: the model scaled by
+  // what the second's predicted packets spent against it, with a prior of
+  // kMismatchPackets packets at the model.
+  const double prior = kMismatchPackets * std::max(inter_long_, 0.0);
+  rest_inter_scale_ =
+      prior > 0 ? (second_inter_bits_ + prior) / (second_inter_model_ + prior)
+                : 1.0;
   const double intra_share =
       intra_bits_ < 0 ? 0.0 : intra_bits_ / frames_per_intra_;
   const double expected =
@@ -415,7 +443,19 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   // The guard on the stream's mean first: the second's guard has the last
   // word (its promise is the stricter one).
   double next = GuardIndex(EndGuardIndex(index_f_));
-  next = std::clamp(next, index_ - kMaxFinerStep, index_ + kMaxCoarserStep);
+  // The speed limit holds within a second. The next packet opening a new
+  // one starts from the loop's index: the guard bent the index for the
+  // second just ended only, and walking back from there at the limit coded
+  // the new second's intra packet and first frames at the bent index (the
+  // bundled clip at 24 Hz and 750 bit/s: a second ending at the coarsest
+  // index opened the next with an intra packet of half the usual bits,
+  // which then ended 25.3 % under). Measured with rate_control_loss.py
+  // low-delay at 500-1000 bit/s and five rates: seconds outside 25 % 1 -> 0
+  // of 1705, rate / fixed-quantizer rate 1.478 -> 1.467; the other sets and
+  // block mode within 0.002.
+  if (SecondOf(total_frames_) == second_) {
+    next = std::clamp(next, index_ - kMaxFinerStep, index_ + kMaxCoarserStep);
+  }
   if (timing_.rescue) next = RescueIndex(next);
   next = std::clamp(next, 0.0, static_cast<double>(kMaxStepIndex));
   Rescale(static_cast<int>(std::lround(next)));

@@ -26,10 +26,13 @@
 //    spend at the rate loop's index end outside +-18 % of its budget, the
 //    packets of the rest of the second use the index that ends it on that
 //    edge instead. The guard bends the index for its second only; the rate
-//    loop's own index is left alone.
-// The index moves by at most 4 units per packet towards coarser steps and 3
-// towards finer ones, unless (low delay) even at that speed the second would
-// end outside +-22 %: then it jumps to the index that ends it on that edge.
+//    loop's own index is left alone. Its estimate of the remaining
+//    predicted packets is the model scaled by what the second's predicted
+//    packets spent against it (kMismatchPackets in the .cc).
+// Within a second the index moves by at most 4 units per packet towards
+// coarser steps and 3 towards finer ones, unless (low delay) even at that
+// speed the second would end outside +-22 %: then it jumps to the index that
+// ends it on that edge. A new second starts from the rate loop's index.
 // Last, the low-delay encoder codes a predicted packet that would take its
 // second over +23 % (CapBits) coarser, or not at all. With the guard
 // keeping the seconds, the quantizer stays steady: the quality for the bits is
@@ -233,6 +236,11 @@ class RateController {
   int64_t end_frame_ = -1;  // the stream's length, if known
   int64_t second_ = -1;     // calendar second of the last packet
   double second_bits_ = 0;  // bits spent in it so far
+  // This second's predicted packets: their bits, and what the model
+  // expected of them at the index each was coded at.
+  double second_inter_bits_ = 0;
+  double second_inter_model_ = 0;
+  double rest_inter_scale_ = 1;  // RestBits: predicted packets' model scale
   int64_t last_intra_frame_ = -1;
   double occupancy_ = 1;    // fraction of predicted packets with bits, over 1 s
   double inter_long_ = -1;  // bits per predicted frame at index_

@@ -147,5 +147,63 @@ TEST(KnownEndTest, TheRestIsGuardedSoThatTheMeanLands) {
   EXPECT_GT(file.step_index(), live.step_index());
 }
 
+// A second that goes quiet at a low rate: a coder whose predicted frames
+// spend 20 bits at index 200 (doubling every 8 units finer), sent in packets
+// of at least 24 bits so that most packets are empty (as at a few hundred
+// bit/s), needs 20 units finer in second 7 for the same bits. The guard's
+// estimate of the rest of a second follows what the second's predicted
+// packets spent against the model, so the index goes finer within the
+// second: it spends 603 bits of 750. From the model alone (an average that
+// is slow over sparse packets) it spent 531, 29 % under; the bundled clip at
+// 24 Hz and 750 bit/s ended such a second 25.3 % under.
+TEST(StillSecondTest, TheGuardFollowsWhatTheSecondSpends) {
+  RateController rate(750, 24, 24, 96, RateControllerTiming::LowDelay());
+  double pending = 0;
+  auto packet = [&](double bits) {
+    pending += bits;
+    if (pending < 24) return 0.0;
+    const double sent = 8 * std::ceil(pending / 8);
+    pending = 0;
+    return sent;
+  };
+  auto inter = [](int index, int centre) {
+    return 20 * std::exp2((centre - index) / 8.0);
+  };
+  double spent = 0;
+  for (int f = 0; f < 8 * 24; ++f) {
+    const int i = rate.step_index();
+    const bool intra = f % 24 == 0;
+    const double bits = intra ? 300 * std::exp2((200.0 - i) / 12)
+                              : packet(inter(i, f < 7 * 24 ? 200 : 180));
+    if (f >= 7 * 24) spent += bits;
+    rate.Update(static_cast<int64_t>(bits), 1, intra);
+  }
+  EXPECT_GE(spent, 0.75 * 750);
+}
+
+// The guard bends the index for its own second: a burst late in a second
+// sends the rest of it coarser, and the next second starts again from the
+// rate loop's index instead of walking back at 3 units a packet (which coded
+// its intra packet at the bent index).
+TEST(SecondBoundaryTest, ANewSecondStartsFromTheLoopsIndex) {
+  RateController rate = LowDelayController(0);
+  FirstSecondOnTarget(rate);
+  rate.Update(1100, 1, /*intra=*/true);
+  for (int f = 31; f < 50; ++f) rate.Update(69, 1, false);
+  const int steady = rate.step_index();
+  // Predicted frames spend 69 bits at the steady index, doubling every 8
+  // units finer.
+  auto bits = [&] {
+    return static_cast<int64_t>(69 *
+                                std::exp2((steady - rate.step_index()) / 8.0));
+  };
+  rate.Update(1400, 1, false);  // frame 50: a burst
+  for (int f = 51; f < 59; ++f) rate.Update(bits(), 1, false);
+  const int bent = rate.step_index();
+  rate.Update(bits(), 1, false);  // frame 59, the last of second 1
+  EXPECT_GE(bent, steady + 12);
+  EXPECT_LE(rate.step_index(), bent - 8);
+}
+
 }  // namespace
 }  // namespace mocast::codec

@@ -481,6 +481,38 @@ TEST(StreamCodecTest, TargetAboveTheFinestQuantizerIsReported) {
   }
 }
 
+// The low-delay predictor after levels of 0 (no news of the channel): the
+// velocity term shrinks by kZeroLevelVelocityDamping each frame, so a run of
+// them (a coarse step, a skipped packet) settles instead of extrapolating the
+// last velocity without end (bitstream 5 drifted 10 units a frame here:
+// 410 after 40 frames).
+TEST(PredictorTest, ARunOfZeroLevelsSettles) {
+  ChannelHistory h;
+  h.Commit(0, /*rotation=*/false);
+  h.Commit(10, false);
+  h.last_magnitude = 3;  // a level came with the last frame: full velocity
+  EXPECT_DOUBLE_EQ(h.Predict(false), 20);
+  h.last_magnitude = 0;
+  EXPECT_DOUBLE_EQ(h.Predict(false), 10 + 10 * kZeroLevelVelocityDamping);
+  double r = 10;
+  for (int f = 0; f < 40; ++f) {
+    r = h.Predict(false);  // reconstruction = prediction + 0 steps
+    h.Commit(r, false);
+    h.last_magnitude = 0;
+  }
+  // 10 + 10 (d + d^2 + ...) = 40 at most for d = 0.75.
+  EXPECT_LT(r, 40.0 + 1e-9);
+  EXPECT_NEAR(h.Predict(false), r, 1e-3);
+  // Rotations the same, across the wrap: from 170 at 10 degrees a frame.
+  ChannelHistory a;
+  a.Commit(160, true);
+  a.Commit(170, true);
+  a.last_magnitude = 0;
+  EXPECT_DOUBLE_EQ(a.Predict(true), motion::WrapAngle(177.5));
+  a.Commit(177.5, true);
+  EXPECT_DOUBLE_EQ(a.Predict(true), motion::WrapAngle(177.5 + 5.625));
+}
+
 // A joint whose Euler angles flip to the equivalent triple
 // (x + 180, 180 - y, z + 180) halfway, and a yaw that spins through +-180:
 // every decoded frame still puts every joint where the original does.
@@ -798,12 +830,12 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
     EXPECT_EQ(h->skeleton.joint_group(j), clip.skeleton.joint_group(j));
   }
-  // Unknown major versions: the next one, version 4 (mantissa bits one by
-  // one), version 3 (models reset to 1/2), version 2 (whose low-delay
-  // predictor breaks ties differently) and version 1 (whose lossless payload
-  // codes differently).
+  // Unknown major versions: the next one, version 5 (an undamped low-delay
+  // velocity), version 4 (mantissa bits one by one), version 3 (models reset
+  // to 1/2), version 2 (whose low-delay predictor breaks ties differently)
+  // and version 1 (whose lossless payload codes differently).
   EXPECT_EQ(static_cast<uint8_t>(bytes[4]), kBitstreamMajorVersion);
-  for (uint8_t major : {6, 4, 3, 2, 1}) {
+  for (uint8_t major : {7, 5, 4, 3, 2, 1}) {
     std::string other = bytes;
     other[4] = static_cast<char>(major);
     EXPECT_THAT(ParseStreamHeader(AsBytes(other)).status().message(),
