@@ -55,6 +55,19 @@ constexpr double kSparsePackets = 4.0;
 // 1.293, 0 / 8 / 1.480, 0 / 4 / 1.272. Block mode measured the same with or
 // without it (1.199, 0 of 1160, 0 of 90).
 constexpr double kMismatchPackets = 8.0;
+// The packet that opens a calendar second may move the index by this many
+// units towards the loop's index (Update). Unlimited, the jump rescaled the bit
+// model along a gain fitted near the old index: cmu_01_01 at 10 Hz and 1500
+// bit/s jumped 29 units finer, the model grew 28-fold, the loop went to the
+// coarsest index and every second after opened there (VPSNR 27.4 dB, 2 of 21
+// seconds outside 25 %). Measured with rate_control_loss.py low-delay (seconds
+// outside 25 %, rate / fixed-quantizer rate): RATES=10,15 with the length known
+// 4 of 976 / 1.249 unlimited, 2 of 977 / 1.236 at 16 units, 2 / 1.238 at 8; at
+// 500-1000 bit/s 18 of 699 / 1.411, 14 / 1.400, 20 / 1.415; the 1.5-24
+// kbit/s sets and 500-1000 bit/s at 24 to 120 Hz within 0.004 and 0
+// seconds outside. Walking back at the speed limit itself: 1 of 1705
+// seconds outside at 500-1000 bit/s (1.478) against 0 (1.463).
+constexpr double kSecondStartStep = 16.0;
 // The first index, from the target's bits per channel-sample b: kBaseIndex
 // (a 1 degree step: 180 * 2^((i - 228) / 8) = 1) at b = 1, kIndexPerDoubling
 // finer per doubling of b. Fitted on fixed-quantizer runs of the development
@@ -443,19 +456,17 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   // The guard on the stream's mean first: the second's guard has the last
   // word (its promise is the stricter one).
   double next = GuardIndex(EndGuardIndex(index_f_));
-  // The speed limit holds within a second. The next packet opening a new
-  // one starts from the loop's index: the guard bent the index for the
-  // second just ended only, and walking back from there at the limit coded
-  // the new second's intra packet and first frames at the bent index (the
-  // bundled clip at 24 Hz and 750 bit/s: a second ending at the coarsest
-  // index opened the next with an intra packet of half the usual bits,
-  // which then ended 25.3 % under). Measured with rate_control_loss.py
-  // low-delay at 500-1000 bit/s and five rates: seconds outside 25 % 1 -> 0
-  // of 1705, rate / fixed-quantizer rate 1.478 -> 1.467; the other sets and
-  // block mode within 0.002.
-  if (SecondOf(total_frames_) == second_) {
-    next = std::clamp(next, index_ - kMaxFinerStep, index_ + kMaxCoarserStep);
-  }
+  // The speed limit holds within a second. The packet opening a new one
+  // goes back towards the loop's index by up to kSecondStartStep units: the
+  // guard bent the index for the second just ended only, and walking back
+  // from there at the limit coded the new second's intra packet and first
+  // frames at the bent index (the bundled clip at 24 Hz and 750 bit/s: a
+  // second ending at the coarsest index opened the next with an intra
+  // packet of half the usual bits, which then ended 25.3 % under).
+  const bool opens_second = SecondOf(total_frames_) != second_;
+  next = std::clamp(
+      next, index_ - (opens_second ? kSecondStartStep : kMaxFinerStep),
+      index_ + (opens_second ? kSecondStartStep : kMaxCoarserStep));
   if (timing_.rescue) next = RescueIndex(next);
   next = std::clamp(next, 0.0, static_cast<double>(kMaxStepIndex));
   Rescale(static_cast<int>(std::lround(next)));

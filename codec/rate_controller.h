@@ -32,7 +32,8 @@
 // Within a second the index moves by at most 4 units per packet towards
 // coarser steps and 3 towards finer ones, unless (low delay) even at that
 // speed the second would end outside +-22 %: then it jumps to the index that
-// ends it on that edge. A new second starts from the rate loop's index.
+// ends it on that edge. The packet that opens a second goes back towards the
+// rate loop's index by up to 16 units.
 // Last, the low-delay encoder codes a predicted packet that would take its
 // second over +23 % (CapBits) coarser, or not at all. With the guard
 // keeping the seconds, the quantizer stays steady: the quality for the bits is

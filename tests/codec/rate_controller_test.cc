@@ -182,10 +182,11 @@ TEST(StillSecondTest, TheGuardFollowsWhatTheSecondSpends) {
 }
 
 // The guard bends the index for its own second: a burst late in a second
-// sends the rest of it coarser, and the next second starts again from the
-// rate loop's index instead of walking back at 3 units a packet (which coded
-// its intra packet at the bent index).
-TEST(SecondBoundaryTest, ANewSecondStartsFromTheLoopsIndex) {
+// sends the rest of it coarser, and the next second goes back towards the
+// rate loop's index at 16 units instead of 3 (which coded its intra packet
+// at the bent index), but no further: a longer jump rescales the bit model
+// beyond where its gain was measured.
+TEST(SecondBoundaryTest, ANewSecondGoesBackTowardsTheLoopsIndex) {
   RateController rate = LowDelayController(0);
   FirstSecondOnTarget(rate);
   rate.Update(1100, 1, /*intra=*/true);
@@ -203,6 +204,7 @@ TEST(SecondBoundaryTest, ANewSecondStartsFromTheLoopsIndex) {
   rate.Update(bits(), 1, false);  // frame 59, the last of second 1
   EXPECT_GE(bent, steady + 12);
   EXPECT_LE(rate.step_index(), bent - 8);
+  EXPECT_GE(rate.step_index(), bent - 16);  // the loop's index is 204
 }
 
 }  // namespace
