@@ -47,8 +47,9 @@ constexpr double kSparsePackets = 4.0;
 // on budget while its packets sent nothing: with the predictor's velocity
 // damped after zero levels (bitstream 6), the bundled clip at 24 Hz and 750
 // bit/s ended such a second 25.3 % under. Measured with
-// bench/rate_control_loss.py low-delay, lengths known (seconds outside 25 %,
-// means outside 5 %; rate / fixed-quantizer rate): from the model alone 0 of
+// bench/rate_control_loss.py low-delay, lengths known, before the rule for a
+// second's first packet below (seconds outside 25 %, means outside 5 %; rate
+// / fixed-quantizer rate): from the model alone 0 of
 // 1160 / 2 of 90 / 1.282, at 500-1000 bit/s and five rates 3 of 1705 / 12 of
 // 130 / 1.486, at five rates 1 of 2900 / 4 of 225 / 1.264; with a prior of 4
 // packets 0 / 1 / 1.295, 0 / 6 / 1.504, 1 / 2 / 1.275; of 8 packets 0 / 2 /
