@@ -346,8 +346,13 @@ GroupLayout::GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
     : group(g), units_per_degree(translation_units_per_degree) {
   channels = skeleton.group_channels(g);
   for (int c : channels) {
-    rotation.push_back(motion::IsRotation(skeleton.channel(c).type));
+    const motion::ChannelInfo& info = skeleton.channel(c);
+    rotation.push_back(motion::IsRotation(info.type));
     if (rotation.back()) ++rotations;
+    intra_base.push_back(rotation.back()
+                             ? 0.0
+                             : skeleton.joint(info.joint)
+                                   .offset[motion::ChannelAxis(info.type)]);
   }
 }
 

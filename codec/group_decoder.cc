@@ -111,7 +111,8 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, payload.empty() ? 0 : coded_step_);
-    const double base = intra ? 0.0 : history_[i].Predict(rot);
+    const double base =
+        intra ? layout_.intra_base[i] : history_[i].Predict(rot);
     double r = base + levels_[i] * step;
     if (rot) r = motion::WrapAngle(r);
     if (!std::isfinite(r)) {
@@ -242,7 +243,8 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     if (Absurd(anchors[i], step) || Absurd(keys[i], step * kKeyStepScale)) {
       return Desynchronize(absl::DataLossError("value out of range"));
     }
-    const double anchor = intra ? anchors[i] * step : history_[i].r1;
+    const double anchor =
+        intra ? layout_.intra_base[i] + anchors[i] * step : history_[i].r1;
     const double key = anchor + keys[i] * step * kKeyStepScale;
     dequantized_.assign(m, 0.0);
     for (int k = 0; k < lasts[i]; ++k) {

@@ -139,7 +139,8 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, step_index);
     if (intra) {
-      const double x = rot ? motion::WrapAngle(frame[c]) : frame[c];
+      const double x =
+          rot ? motion::WrapAngle(frame[c]) : frame[c] - layout_.intra_base[i];
       levels_[i] = Quantize(x, step, 0.0);
     } else {
       const double p = predictions_[i] = history_[i].Predict(rot);
@@ -217,7 +218,7 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, any ? coded_step_ : 0);
-    const double base = intra ? 0.0 : predictions_[i];
+    const double base = intra ? layout_.intra_base[i] : predictions_[i];
     double r = base + levels_[i] * step;
     if (rot) r = motion::WrapAngle(r);
     recon[c] = r;
@@ -373,8 +374,9 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     // The anchor's offset from the origin the block was prepared against.
     double shift = 0;
     if (intra) {
-      out.anchor = Quantize(prepared.origin[i], step, 0.0);
-      shift = prepared.origin[i] - out.anchor * step;
+      const double base = layout_.intra_base[i];
+      out.anchor = Quantize(prepared.origin[i] - base, step, 0.0);
+      shift = prepared.origin[i] - (base + out.anchor * step);
       if (f == 1) continue;
     }
     // The interior residual from the line anchor -> key is, by linearity,
@@ -452,7 +454,8 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, any ? coded_step_ : 0);
     const Coded& out = coded[i];
-    const double anchor = intra ? out.anchor * step : history_[i].r1;
+    const double anchor =
+        intra ? layout_.intra_base[i] + out.anchor * step : history_[i].r1;
     const double key = anchor + out.key * step * kKeyStepScale;
     dequantized.assign(m, 0.0);
     for (int k = 0; k < out.last; ++k) {

@@ -592,6 +592,81 @@ TEST(StreamCodecTest, BadConfigsAreInvalidArgument) {
   }
 }
 
+// The bundled clip as files that give every joint position channels write
+// it (the Bandai Namco clips of the development set do): three more
+// channels per joint, held at the joint's offset.
+motion::Clip WithPositionsOnEveryJoint(const motion::Clip& clip) {
+  std::vector<motion::Joint> joints = clip.skeleton.joints();
+  std::vector<std::vector<int>> source(joints.size());  // -1: an offset axis
+  for (size_t j = 0; j < joints.size(); ++j) {
+    const int first = clip.skeleton.first_channel(static_cast<int>(j));
+    std::vector<motion::ChannelType> channels;
+    const bool has_position = std::any_of(
+        joints[j].channels.begin(), joints[j].channels.end(),
+        [](motion::ChannelType t) { return !motion::IsRotation(t); });
+    if (!has_position) {
+      channels = {motion::ChannelType::kXPosition,
+                  motion::ChannelType::kYPosition,
+                  motion::ChannelType::kZPosition};
+      source[j] = {-1, -2, -3};
+    }
+    for (size_t k = 0; k < joints[j].channels.size(); ++k) {
+      channels.push_back(joints[j].channels[k]);
+      source[j].push_back(first + static_cast<int>(k));
+    }
+    joints[j].channels = channels;
+  }
+  motion::Clip out;
+  out.skeleton = motion::Skeleton::Create(joints).value();
+  out.sample_rate_hz = clip.sample_rate_hz;
+  out.frames.setZero(clip.num_frames(), out.skeleton.num_channels());
+  for (int f = 0; f < clip.num_frames(); ++f) {
+    int c = 0;
+    for (size_t j = 0; j < joints.size(); ++j) {
+      for (int from : source[j]) {
+        out.frames(f, c++) =
+            from >= 0 ? clip.frames(f, from) : joints[j].offset[-from - 1];
+      }
+    }
+  }
+  return out;
+}
+
+// Intra values of position channels are coded from the joint's offset: held
+// there, they cost next to nothing. The 90 channels added to the bundled clip
+// at 30 Hz and a 1 degree step cost 1.2 % more bits in low-delay mode and
+// 5.0 % in block mode (a zero key and count per block); coded from 0
+// (bitstream 6) 5.9 % and 9.9 %. The Bandai Namco guide clip (22 joints, all
+// with position channels) went from 2308 to 2082 bit/s at that step.
+TEST(StreamCodecTest, PositionChannelsAtTheOffsetCostNextToNothing) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
+  const motion::Clip six = WithPositionsOnEveryJoint(clip);
+  ASSERT_EQ(six.num_channels(), clip.num_channels() + 3 * 30);  // 31 joints
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    EncoderConfig c;
+    c.mode = mode;
+    c.fixed_step_index = IndexForStep(1.0);
+    const Encoded plain = Encode(clip, c);
+    const Encoded positions = Encode(six, c);
+    EXPECT_LT(positions.bps,
+              (mode == CodecMode::kLowDelay ? 1.03 : 1.07) * plain.bps)
+        << CodecModeName(mode);
+    EXPECT_TRUE(BitEqual(Decode(positions), positions.reconstruction));
+    // The added channels (every position channel but the root's) come back
+    // exactly at the offsets.
+    double worst = 0;
+    for (int f = 0; f < six.num_frames(); ++f) {
+      for (int ch = 0; ch < six.num_channels(); ++ch) {
+        const motion::ChannelInfo& info = six.skeleton.channel(ch);
+        if (info.joint == 0 || motion::IsRotation(info.type)) continue;
+        worst = std::max(worst, std::abs(positions.reconstruction(f, ch) -
+                                         six.frames(f, ch)));
+      }
+    }
+    EXPECT_EQ(worst, 0.0) << CodecModeName(mode);
+  }
+}
+
 // Constant quality: a fixed quantizer needs no target, every packet uses it
 // (a finer one spends more and errs less), and nothing warns about a rate.
 TEST(StreamCodecTest, FixedQuantizerNeedsNoTarget) {
@@ -830,12 +905,13 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
     EXPECT_EQ(h->skeleton.joint_group(j), clip.skeleton.joint_group(j));
   }
-  // Unknown major versions: the next one, version 5 (an undamped low-delay
-  // velocity), version 4 (mantissa bits one by one), version 3 (models reset
-  // to 1/2), version 2 (whose low-delay predictor breaks ties differently)
-  // and version 1 (whose lossless payload codes differently).
+  // Unknown major versions: the next one, version 6 (position channels'
+  // intra values from 0), version 5 (an undamped low-delay velocity), version 4
+  // (mantissa bits one by one), version 3 (models reset to 1/2), version 2
+  // (whose low-delay predictor breaks ties differently) and version 1 (whose
+  // lossless payload codes differently).
   EXPECT_EQ(static_cast<uint8_t>(bytes[4]), kBitstreamMajorVersion);
-  for (uint8_t major : {7, 5, 4, 3, 2, 1}) {
+  for (uint8_t major : {8, 6, 5, 4, 3, 2, 1}) {
     std::string other = bytes;
     other[4] = static_cast<char>(major);
     EXPECT_THAT(ParseStreamHeader(AsBytes(other)).status().message(),
