@@ -318,6 +318,8 @@ const GroupModels& InitialModels() {
     }
     ApplyPriors(m.key, 10);
     ApplyPriors(m.last, 11);
+    ApplyPriors(m.position_key, 10);
+    ApplyPriors(m.position_last, 11);
     return m;
   }();
   return initial;

@@ -146,6 +146,9 @@ struct GroupModels {
   IntegerContext step_delta;    // quantizer index changes
   IntegerContext last;          // block: last significant coefficient + 1
   IntegerContext key;           // block: keyframe residuals
+  // Position channels' intra values, block keys and block counts (the
+  // three above are the rotations').
+  IntegerContext position_intra, position_key, position_last;
   std::array<IntegerContext, kCoefficientContexts> coefficients;
   AdaptiveBit step_changed;
 
@@ -154,6 +157,20 @@ struct GroupModels {
   // coefficient-count contexts, which start from priors (kModelPriors).
   void Reset();
 };
+
+// The contexts of intra values and of block keys and coefficient counts:
+// one for rotations and one for position channels, whose values (often
+// constant at the joint's offset) would otherwise share the rotations'
+// statistics and relearn them after every reset.
+inline IntegerContext& IntraContext(GroupModels& m, bool rotation) {
+  return rotation ? m.intra : m.position_intra;
+}
+inline IntegerContext& KeyContext(GroupModels& m, bool rotation) {
+  return rotation ? m.key : m.position_key;
+}
+inline IntegerContext& LastContext(GroupModels& m, bool rotation) {
+  return rotation ? m.last : m.position_last;
+}
 
 // The context of a low-delay residual: one per group for rotations and one
 // for translations (per-channel contexts measured no better: they learn

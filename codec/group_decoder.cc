@@ -92,8 +92,9 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     }
     uint32_t previous = 0;
     for (int i = 0; i < n; ++i) {
-      IntegerContext& ctx =
-          intra ? models_.intra : ResidualContext(models_, layout_.rotation[i]);
+      IntegerContext& ctx = intra
+                                ? IntraContext(models_, layout_.rotation[i])
+                                : ResidualContext(models_, layout_.rotation[i]);
       const int selector =
           intra ? IntegerMagnitudeBucket(previous)
                 : ResidualSelector(history_[i].last_magnitude, previous);
@@ -205,15 +206,16 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     uint32_t previous_last = 0, previous_anchor = 0;
     for (int i = 0; i < n; ++i) {
       if (intra) {
-        anchors[i] = DecodeLevel(dec, models_.intra,
-                                 IntegerMagnitudeBucket(previous_anchor));
+        anchors[i] =
+            DecodeLevel(dec, IntraContext(models_, layout_.rotation[i]),
+                        IntegerMagnitudeBucket(previous_anchor));
         previous_anchor = LevelMagnitude(anchors[i]);
         if (frames == 1) continue;
       }
-      keys[i] = DecodeLevel(dec, models_.key,
+      keys[i] = DecodeLevel(dec, KeyContext(models_, layout_.rotation[i]),
                             IntegerMagnitudeBucket(history_[i].last_magnitude));
       const int32_t last = DecodeInteger(
-          dec, models_.last,
+          dec, LastContext(models_, layout_.rotation[i]),
           CoefficientSelector(previous_last, history_[i].previous_last));
       if (last < 0 || last > m) {
         return Desynchronize(absl::DataLossError(

@@ -176,8 +176,9 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     EncodeStep(enc, models_, intra, step_index, &coded_step_);
     uint32_t previous = 0;
     for (int i = 0; i < n; ++i) {
-      IntegerContext& ctx =
-          intra ? models_.intra : ResidualContext(models_, layout_.rotation[i]);
+      IntegerContext& ctx = intra
+                                ? IntraContext(models_, layout_.rotation[i])
+                                : ResidualContext(models_, layout_.rotation[i]);
       const int selector =
           intra ? IntegerMagnitudeBucket(previous)
                 : ResidualSelector(history_[i].last_magnitude, previous);
@@ -421,15 +422,15 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     for (int i = 0; i < n; ++i) {
       const Coded& out = coded[i];
       if (intra) {
-        EncodeLevel(enc, models_.intra, IntegerMagnitudeBucket(previous_anchor),
-                    out.anchor);
+        EncodeLevel(enc, IntraContext(models_, layout_.rotation[i]),
+                    IntegerMagnitudeBucket(previous_anchor), out.anchor);
         previous_anchor = LevelMagnitude(out.anchor);
         if (f == 1) continue;
       }
-      EncodeLevel(enc, models_.key,
+      EncodeLevel(enc, KeyContext(models_, layout_.rotation[i]),
                   IntegerMagnitudeBucket(history_[i].last_magnitude), out.key);
       EncodeInteger(
-          enc, models_.last,
+          enc, LastContext(models_, layout_.rotation[i]),
           CoefficientSelector(previous_last, history_[i].previous_last),
           out.last);
       previous_last = static_cast<uint32_t>(out.last);

@@ -632,12 +632,14 @@ motion::Clip WithPositionsOnEveryJoint(const motion::Clip& clip) {
   return out;
 }
 
-// Intra values of position channels are coded from the joint's offset: held
-// there, they cost next to nothing. The 90 channels added to the bundled clip
-// at 30 Hz and a 1 degree step cost 1.2 % more bits in low-delay mode and
-// 5.0 % in block mode (a zero key and count per block); coded from 0
-// (bitstream 6) 5.9 % and 9.9 %. The Bandai Namco guide clip (22 joints, all
-// with position channels) went from 2308 to 2082 bit/s at that step.
+// Intra values of position channels are coded from the joint's offset, and
+// with block keys and counts in contexts of their own: held at the offset,
+// they cost next to nothing. The 90 channels added to the bundled clip at 30
+// Hz and a 1 degree step cost 0.6 % more bits in low-delay mode and 2.6 % in
+// block mode (a zero key and count per block); coded from the offset in the
+// rotations' contexts 1.2 % and 5.0 %; coded from 0 (bitstream 6) 5.9 % and
+// 9.9 %. The Bandai Namco guide clip (22 joints, all with position channels)
+// went from 2308 to 2048 bit/s in low-delay mode at that step.
 TEST(StreamCodecTest, PositionChannelsAtTheOffsetCostNextToNothing) {
   const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
   const motion::Clip six = WithPositionsOnEveryJoint(clip);
@@ -649,7 +651,7 @@ TEST(StreamCodecTest, PositionChannelsAtTheOffsetCostNextToNothing) {
     const Encoded plain = Encode(clip, c);
     const Encoded positions = Encode(six, c);
     EXPECT_LT(positions.bps,
-              (mode == CodecMode::kLowDelay ? 1.03 : 1.07) * plain.bps)
+              (mode == CodecMode::kLowDelay ? 1.03 : 1.045) * plain.bps)
         << CodecModeName(mode);
     EXPECT_TRUE(BitEqual(Decode(positions), positions.reconstruction));
     // The added channels (every position channel but the root's) come back
