@@ -28,8 +28,12 @@ constexpr double kMaxFinerStep = 3.0;
 // coarse index after a busy one, ended 26 to 29 % off (10 of 2900 seconds
 // of bench/rate_control_loss.py low-delay at RATES=24,25,30,60,native; 0
 // with it and the finer limit raised from 2 to 3, whose rate / fixed-
-// quantizer rate went 1.341 -> 1.352).
-constexpr double kRescueBand = 0.22;
+// quantizer rate went 1.341 -> 1.352). 0.22 until bitstream 7, where one
+// second of the Bandai Namco dance at 25 Hz and 3000 bit/s ended 25.1 %
+// under; at 0.21 (lengths known): seconds outside 25 % at five rates 1 -> 0
+// of 2900, at 500-1000 bit/s 0 -> 0 of 1705 (ratio 1.486 -> 1.482), at 10
+// and 15 Hz 6 -> 3 of 977; the default set 0 of 1160 and ratio 1.300 both.
+constexpr double kRescueBand = 0.21;
 // The low-delay encoder recodes a predicted packet coarser rather than end
 // its second beyond this.
 constexpr double kCapBand = 0.23;

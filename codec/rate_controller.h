@@ -31,7 +31,7 @@
 //    packets spent against it (kMismatchPackets in the .cc).
 // Within a second the index moves by at most 4 units per packet towards
 // coarser steps and 3 towards finer ones, unless (low delay) even at that
-// speed the second would end outside +-22 %: then it jumps to the index that
+// speed the second would end outside +-21 %: then it jumps to the index that
 // ends it on that edge. The packet that opens a second goes back towards the
 // rate loop's index by up to 16 units.
 // Last, the low-delay encoder codes a predicted packet that would take its
