@@ -117,6 +117,7 @@ RateController::RateController(double target_bps, double sample_rate_hz,
       sample_rate_hz_(sample_rate_hz),
       frames_per_intra_(std::max(frames_per_intra, 1)),
       channels_(std::max(channels, 1)),
+      gain_channels_(channels_),
       wanted_bits_per_frame_(target_bps / sample_rate_hz),
       index_f_(InitialIndex(target_bps, sample_rate_hz, channels)),
       index_(static_cast<int>(std::lround(index_f_))) {}
@@ -449,9 +450,7 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
                                        timing_.drain_s),
                  0.25, 4.0);
   wanted_bits_per_frame_ = wanted;
-  inter_gain_ = std::clamp(
-      8.0 * expected / (gain_channels_ > 0 ? gain_channels_ : channels_),
-      kMinGain, kMaxGain);
+  inter_gain_ = std::clamp(8.0 * expected / gain_channels_, kMinGain, kMaxGain);
   // The slow loop: towards the index at which the model spends `wanted`.
   const double aim = index_ + inter_gain_ * std::log2(expected / wanted);
   index_f_ +=

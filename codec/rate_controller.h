@@ -228,7 +228,7 @@ class RateController {
   double sample_rate_hz_;
   int frames_per_intra_;
   int channels_;
-  int gain_channels_ = -1;  // SetGainChannels; -1: channels_
+  int gain_channels_;  // SetGainChannels; channels_ until then
   double wanted_bits_per_frame_;
   double index_f_;
   int index_;
