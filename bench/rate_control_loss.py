@@ -6,7 +6,8 @@ quantizer (indices 96..228 by 4: the constant-quality curve) and at target
 rates, then prints for each target the rate ratio to the fixed-quantizer
 curve at the same stream VPSNR (log-rate interpolation), the VPSNR, the worst
 whole second after the first two against the target and the mean error after
-the first second. The last line sums up: the geometric mean of the ratios,
+the first second (marked when out of reach, or when a mean that counts is
+outside 5 %). The last line sums up: the geometric mean of the ratios,
 the seconds outside +-25 % and the means outside +-5 % (runs where the
 target is out of reach are not counted).
 
@@ -91,9 +92,11 @@ def main():
                 if not p['warned']:
                     means += 1
                     means_out += abs(mean_error) > 0.05
-                cells.append('%s:%.2f/%.1fdB/%+.0f%%/m%+.0f%%' %
+                mark = ' (out of reach)' if p['warned'] else (
+                    ' (mean outside)' if abs(mean_error) > 0.05 else '')
+                cells.append('%s:%.2f/%.1fdB/%+.0f%%/m%+.0f%%%s' %
                              (target, ratio, p['vpsnr'], p['worst'],
-                              100 * mean_error))
+                              100 * mean_error, mark))
             print('%-24s %-6s %s' % (clip[:24], rate, ' '.join(cells)),
                   flush=True)
     print('rate / fixed-quantizer rate at equal VPSNR: geometric mean %.3f '

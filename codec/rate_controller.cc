@@ -483,18 +483,24 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
     window_s_ += seconds;
     window_bits_ += static_cast<double>(bits);
     window_index_s_ += coded_at * seconds;
-    if (window_s_ >= 1.0) {
-      const double mean_index = window_index_s_ / window_s_;
-      if (mean_index >= kMaxStepIndex - 4 &&
-          window_bits_ > 1.05 * target_bps_ * window_s_) {
-        reach_ = Reach::kBelowCoarsest;
-      }
-      if (mean_index <= 4 && window_bits_ < 0.95 * target_bps_ * window_s_) {
-        reach_ = Reach::kAboveFinest;
-      }
-    }
+    if (window_s_ >= 1.0) JudgeReach();
     if (window_s_ >= 2.0) window_s_ = window_bits_ = window_index_s_ = 0;
   }
+}
+
+void RateController::JudgeReach() {
+  const double mean_index = window_index_s_ / window_s_;
+  if (mean_index >= kMaxStepIndex - 4 &&
+      window_bits_ > 1.05 * target_bps_ * window_s_) {
+    reach_ = Reach::kBelowCoarsest;
+  }
+  if (mean_index <= 4 && window_bits_ < 0.95 * target_bps_ * window_s_) {
+    reach_ = Reach::kAboveFinest;
+  }
+}
+
+void RateController::EndOfStream() {
+  if (window_s_ >= kLastReachWindowS && window_s_ < 1.0) JudgeReach();
 }
 
 }  // namespace mocast::codec

@@ -179,6 +179,13 @@ class RateController {
   // at the finest quantizer). The last such window decides.
   enum class Reach { kWithin, kBelowCoarsest, kAboveFinest };
   Reach reach() const { return reach_; }
+  // The stream has ended: a last window of at least kLastReachWindowS is
+  // judged too (a window is otherwise judged from 1 s on, so a clip under
+  // 2 s was never judged: the bundled cmu-daz_16_36, 1.6 s, at 30 Hz and
+  // 64 kbit/s spent 45.6 kbit/s after its first second at the finest
+  // quantizer without a report).
+  void EndOfStream();
+  static constexpr double kLastReachWindowS = 0.5;
   bool out_of_reach() const { return reach_ != Reach::kWithin; }
   // The rate spent so far, in bit/s.
   double measured_bps() const;
@@ -251,6 +258,8 @@ class RateController {
   int64_t total_frames_ = 0;
   // The current 2 s window (after the first second) of the out-of-reach
   // test: seconds, bits, and the sum of index x seconds.
+  void JudgeReach();  // the window so far (window_s_ > 0)
+
   double window_s_ = 0;
   double window_bits_ = 0;
   double window_index_s_ = 0;

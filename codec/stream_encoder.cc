@@ -447,6 +447,20 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
 
 void StreamEncoder::Flush(std::vector<EncodedPacket>* out) {
   if (header_.mode == CodecMode::kBlock) EmitBlock(out);
+  if (stream_rate_) {
+    stream_rate_->EndOfStream();
+    if (stream_rate_->out_of_reach() && warning_group_ == kNoWarning) {
+      warning_group_ = kStreamWarning;
+    }
+  }
+  for (int g = 0; g < kNumJointGroups; ++g) {
+    if (!group_rate_[g]) continue;
+    group_rate_[g]->EndOfStream();
+    if (group_rate_[g]->out_of_reach() && warning_group_ == kNoWarning &&
+        config_.group_target_bps[g] > 0) {
+      warning_group_ = g;
+    }
+  }
 }
 
 }  // namespace mocast::codec

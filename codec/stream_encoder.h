@@ -63,15 +63,18 @@ class StreamEncoder {
   absl::Status Encode(absl::Span<const double> frame,
                       std::vector<EncodedPacket>* out);
 
-  // Block mode: emits the frames of a partial block. No-op otherwise.
+  // Ends the stream. Block mode emits the frames of a partial block; in
+  // every mode the rate control judges its last window for reach (see
+  // rate_warning(): a clip under 2 s is judged only here).
   void Flush(std::vector<EncodedPacket>* out);
 
   // The next packet starts with an intra frame (block mode: the next block).
   void RequestIntra() { intra_requested_ = true; }
 
-  // Empty until the target is found to lie below what the coarsest
-  // quantizer reaches (decided once, after two seconds at the coarsest);
-  // from then on it says so and gives the rate reached so far.
+  // Empty until the target is found out of reach: below what the coarsest
+  // quantizer spends or above what the finest does (RateController::reach,
+  // judged over windows of 2 s from 1 s on and, at Flush, over the last
+  // one); from then on it says so and gives the rate reached so far.
   std::string rate_warning() const;
   // Bits per second spent on packets so far.
   double measured_bps() const;

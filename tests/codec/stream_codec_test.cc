@@ -481,6 +481,26 @@ TEST(StreamCodecTest, TargetAboveTheFinestQuantizerIsReported) {
   }
 }
 
+// A clip under 2 s: its only window of the rate's reach, from 1 s to its
+// end, is shorter than the 1 s that windows are otherwise judged from, so
+// the end of the stream judges it (before, cmu-daz_16_36 at 30 Hz and 64
+// kbit/s spent 45.6 kbit/s after its first second without a report).
+TEST(StreamCodecTest, TargetOutOfReachIsReportedForAClipUnderTwoSeconds) {
+  const motion::Clip clip =
+      motion::Resample(BundledClip("cmu-daz_16_36.bvh"), 30).value();
+  ASSERT_LT(clip.num_frames(), 60);
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    SCOPED_TRACE(CodecModeName(mode));
+    EncoderConfig config = Config(mode, 64000);
+    config.total_frames = clip.num_frames();
+    const Encoded e = Encode(clip, config);
+    EXPECT_THAT(e.warning, HasSubstr("target 64000 bit/s is above"));
+    EXPECT_LT(e.bps, 0.95 * 64000);
+    // Within reach, no report.
+    EXPECT_TRUE(Encode(clip, Config(mode, 8000)).warning.empty());
+  }
+}
+
 // The low-delay predictor after levels of 0 (no news of the channel): the
 // velocity term shrinks by kZeroLevelVelocityDamping each frame, so a run of
 // them (a coarse step, a skipped packet) settles instead of extrapolating the
