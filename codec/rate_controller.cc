@@ -257,7 +257,13 @@ void RateController::SetIndex(int index) {
 void RateController::Rescale(int index) {
   const int delta = index - index_;
   if (delta == 0) return;
-  if (inter_long_ > 0) inter_long_ *= Scale(delta, inter_gain_);
+  if (inter_long_ > 0) {
+    const double scale = Scale(delta, inter_gain_);
+    inter_long_ *=
+        sparse_rescale_
+            ? std::pow(scale, std::max(occupancy_, kSparseRescaleFloor))
+            : scale;
+  }
   if (intra_bits_ > 0) intra_bits_ *= Scale(delta, IntraGain());
   index_ = index;
 }

@@ -114,6 +114,27 @@ class RateController {
   // 30 Hz 1.291 -> 1.314).
   void SetGainChannels(int channels) { gain_channels_ = std::max(channels, 1); }
 
+  // Per-group targets in low-delay mode: when the index moves, the model of
+  // predicted packets is rescaled by Scale^e instead of by Scale, e the
+  // fraction of them that carried bits over the last second, at least
+  // kSparseRescaleFloor. A hand that barely moves spends its bits on intra
+  // packets at every quantizer; its predicted packets sent nothing, yet
+  // each index unit finer grew their model by up to 2^(1/6), so the loop saw
+  // the hand over budget and held it coarse: cmu-daz_13_14 at 30 Hz, left
+  // hand at 200 / 300 / 400 bit/s, 13 / 25 / 34 % under (live), now +1.1 /
+  // -1.8 / -2.3 %. Without the floor (e = the fraction) the index ran so fine
+  // at 120 Hz that a burst of a few bits set the second's guard off: the
+  // right hand at 150 / 300 bit/s 9 % under (+1.9 / +0.4 % before, +1.6 /
+  // +2.2 % with the floor of 0.25; 0.1 and 0.5 left one of these 7 to 11 %
+  // off). Moving groups at 300 bit/s (five clips, 30 Hz and native): 25 ->
+  // 12 seconds outside 25 %, every mean within 5 % both ways. The stream's
+  // controller keeps the full rescale: a whole skeleton is not that still,
+  // and at 500 to 1000 bit/s the fraction measured worse there
+  // (rate_control_loss.py 1.482 -> 1.496, one target reported out of reach
+  // that was not).
+  void SetSparseRescale(bool on) { sparse_rescale_ = on; }
+  static constexpr double kSparseRescaleFloor = 0.25;
+
   // The stream ends after frame `end_frame` - 1 (a file: its length is known
   // before the first packet; a live stream never calls this; <= 0: unknown).
   // The last calendar second is then budgeted for the frames it has, and in
@@ -250,8 +271,9 @@ class RateController {
   double second_inter_model_ = 0;
   double rest_inter_scale_ = 1;  // RestBits: predicted packets' model scale
   int64_t last_intra_frame_ = -1;
-  double occupancy_ = 1;    // fraction of predicted packets with bits, over 1 s
-  double inter_long_ = -1;  // bits per predicted frame at index_
+  double occupancy_ = 1;  // fraction of predicted packets with bits, over 1 s
+  bool sparse_rescale_ = false;
+  double inter_long_ = -1;   // bits per predicted frame at index_
   double inter_gain_ = 6.0;  // index units per halving of inter_long_
   double intra_bits_ = -1;
   int64_t total_bits_ = 0;

@@ -145,6 +145,7 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
           static_cast<int>(header_.skeleton.group_channels(g).size()), timing);
       if (low_delay) {
         group_rate_[static_cast<int>(g)]->SetEndFrame(config_.total_frames);
+        group_rate_[static_cast<int>(g)]->SetSparseRescale(true);
       }
     }
   }

@@ -468,6 +468,54 @@ TEST(StreamCodecTest, AStillGroupAtItsOwnTargetReachesTheFinestQuantizer) {
   }
 }
 
+// The same hand at a target it can reach: held there, not left coarse. Its
+// predicted packets send nothing at any quantizer; the low-delay model of
+// them grew with every index unit finer all the same, so the hand was held
+// far under its target (RateController::SetSparseRescale: here 150 and 200
+// bit/s ended 12 and 30 % under). Still left: nearer the hand's reach
+// (about 496 bit/s) it ends under by more than 5 % (bench/codec_probe on
+// the clip looped 8 times, then resampled: 300 bit/s -5.6 %, 400 -8.8 %;
+// -30 % and -33 % before).
+TEST(StreamCodecTest, AStillGroupLandsOnATargetWithinItsReach) {
+  const motion::Clip once =
+      motion::Resample(BundledClip("cmu-daz_16_36.bvh"), 30).value();
+  motion::Clip clip = once;
+  clip.frames.resize(8 * once.num_frames(), once.num_channels());
+  for (int k = 0; k < 8; ++k) {
+    clip.frames.middleRows(k * once.num_frames(), once.num_frames()) =
+        once.frames;
+  }
+  const motion::JointGroup hand = motion::JointGroup::kLeftHand;
+  for (double target : {150.0, 200.0}) {
+    SCOPED_TRACE(target);
+    EncoderConfig c;
+    c.mode = CodecMode::kLowDelay;
+    c.group_target_bps[static_cast<int>(hand)] = target;
+    c.groups = GroupBit(hand);
+    c.total_frames = clip.num_frames();
+    const Encoded e = Encode(clip, c);
+    EXPECT_TRUE(e.warning.empty()) << e.warning;
+    // What a group's target counts: its payload and a length byte (the
+    // packets' masks and flags, 2 to 3 bytes an intra packet here, are the
+    // stream's).
+    const double fs = clip.sample_rate_hz;
+    const int seconds = static_cast<int>(clip.num_frames() / fs);
+    std::vector<double> bits(seconds + 1, 0.0);
+    double after_first = 0;
+    for (const Packet& p : e.packets) {
+      const PacketView view = ParsePacket(AsBytes(p.bytes)).value();
+      const size_t n = view.payloads[static_cast<int>(hand)].size();
+      const double b = n > 0 ? 8.0 * (n + 1) : 0.0;
+      bits[static_cast<int>(p.first_frame / fs)] += b;
+      if (p.first_frame >= fs) after_first += b;
+    }
+    EXPECT_NEAR(after_first / (clip.duration_s() - 1), target, 0.05 * target);
+    for (int s = 2; s < seconds; ++s) {
+      EXPECT_NEAR(bits[s], target, 0.25 * target) << "second " << s;
+    }
+  }
+}
+
 // At the finest quantizer float32 input has only so many bits to send: a
 // target above that is reported like one below the coarsest.
 TEST(StreamCodecTest, TargetAboveTheFinestQuantizerIsReported) {
