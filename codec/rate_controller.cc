@@ -495,6 +495,7 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
 }
 
 void RateController::JudgeReach() {
+  judged_ = true;
   const double mean_index = window_index_s_ / window_s_;
   if (mean_index >= kMaxStepIndex - 4 &&
       window_bits_ > 1.05 * target_bps_ * window_s_) {
@@ -506,7 +507,7 @@ void RateController::JudgeReach() {
 }
 
 void RateController::EndOfStream() {
-  if (window_s_ >= kLastReachWindowS && window_s_ < 1.0) JudgeReach();
+  if (!judged_ && window_s_ >= kLastReachWindowS) JudgeReach();
 }
 
 }  // namespace mocast::codec

@@ -200,11 +200,15 @@ class RateController {
   // at the finest quantizer). The last such window decides.
   enum class Reach { kWithin, kBelowCoarsest, kAboveFinest };
   Reach reach() const { return reach_; }
-  // The stream has ended: a last window of at least kLastReachWindowS is
-  // judged too (a window is otherwise judged from 1 s on, so a clip under
-  // 2 s was never judged: the bundled cmu-daz_16_36, 1.6 s, at 30 Hz and
-  // 64 kbit/s spent 45.6 kbit/s after its first second at the finest
-  // quantizer without a report).
+  // The stream has ended: if no window was judged (a window is judged from
+  // 1 s on, so a clip under 2 s never was: the bundled cmu-daz_16_36, 1.6
+  // s, at 30 Hz and 64 kbit/s spent 45.6 kbit/s after its first second at
+  // the finest quantizer without a report), the one there is, if at least
+  // kLastReachWindowS long. A longer clip's last, partial window is left
+  // alone: it opens with an intra packet a third to half of its budget at
+  // low rates, and judged, the Bandai Namco respond clip (3.5 s) at 24 Hz
+  // and 500 bit/s was reported below the coarsest quantizer with its mean
+  // 1 % under.
   void EndOfStream();
   static constexpr double kLastReachWindowS = 0.5;
   bool out_of_reach() const { return reach_ != Reach::kWithin; }
@@ -280,7 +284,8 @@ class RateController {
   int64_t total_frames_ = 0;
   // The current 2 s window (after the first second) of the out-of-reach
   // test: seconds, bits, and the sum of index x seconds.
-  void JudgeReach();  // the window so far (window_s_ > 0)
+  void JudgeReach();     // the window so far (window_s_ > 0)
+  bool judged_ = false;  // whether JudgeReach has run
 
   double window_s_ = 0;
   double window_bits_ = 0;

@@ -549,6 +549,37 @@ TEST(StreamCodecTest, TargetOutOfReachIsReportedForAClipUnderTwoSeconds) {
   }
 }
 
+// ... but a longer clip's last, partial window is not judged at its end: it
+// opens with an intra packet worth a third to half of its budget at low
+// rates. Judged, 7 of these 8 cuts of the bundled clip near the coarsest
+// quantizer's reach were reported below it with their means within 1.5 %
+// of the target (and the Bandai Namco respond clip, 3.5 s, at 24 Hz and
+// 500 bit/s, with its mean 1 % under).
+TEST(StreamCodecTest, ALastPartialWindowIsNotJudgedAtTheEnd) {
+  struct Case {
+    double rate, seconds, target;
+  };
+  for (const Case c :
+       {Case{24, 7.6, 250}, Case{24, 7.6, 275}, Case{25, 7.6, 250},
+        Case{25, 7.6, 275}, Case{30, 7.6, 250}, Case{30, 7.6, 275},
+        Case{25, 3.7, 250}, Case{30, 3.7, 250}}) {
+    SCOPED_TRACE(absl::StrCat(c.rate, " Hz, ", c.seconds, " s, ", c.target));
+    motion::Clip clip = motion::Resample(BundledClip(), c.rate).value();
+    clip.frames.conservativeResize(static_cast<int>(c.rate * c.seconds),
+                                   clip.num_channels());
+    EncoderConfig config = Config(CodecMode::kLowDelay, c.target);
+    config.total_frames = clip.num_frames();
+    const Encoded e = Encode(clip, config);
+    EXPECT_TRUE(e.warning.empty()) << e.warning;
+    double after_first = 0;
+    for (const Packet& p : e.packets) {
+      if (p.first_frame >= c.rate) after_first += p.bytes.size() * 8.0;
+    }
+    EXPECT_NEAR(after_first / (clip.duration_s() - 1), c.target,
+                0.05 * c.target);
+  }
+}
+
 // The low-delay predictor after levels of 0 (no news of the channel): the
 // velocity term shrinks by kZeroLevelVelocityDamping each frame, so a run of
 // them (a coarse step, a skipped packet) settles instead of extrapolating the
