@@ -397,6 +397,10 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   if (intra) last_intra_frame_ = total_frames_;
   const bool warming_up = total_frames_ < sample_rate_hz_;
   total_bits_ += bits;
+  if (!warming_up) {
+    bits_after_first_ += bits;
+    frames_after_first_ += frames;
+  }
   total_frames_ += frames;
   const double target_per_frame = target_bps_ / sample_rate_hz_;
   bucket_bits_ += bits - target_per_frame * frames;
@@ -409,6 +413,11 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
 
   const int64_t second = SecondOf(first_frame);
   if (second != second_) {
+    // The second just ended, if it is one the promise covers.
+    if (second_ >= 2) {
+      const double budget = SecondBudget(second_);
+      seconds_outside_ += std::abs(second_bits_ - budget) > 0.25 * budget;
+    }
     second_ = second;
     second_bits_ = 0;
     second_inter_bits_ = second_inter_model_ = 0;
@@ -508,6 +517,16 @@ void RateController::JudgeReach() {
 
 void RateController::EndOfStream() {
   if (!judged_ && window_s_ >= kLastReachWindowS) JudgeReach();
+  // A window at the edge of the range spent over (or under) the target, but
+  // the promise was kept after all (the mean after the first second within
+  // 5 % of the target, every whole second after the first two within 25 %):
+  // within reach.
+  if (reach_ != Reach::kWithin && frames_after_first_ > 0 &&
+      seconds_outside_ == 0) {
+    const double mean = static_cast<double>(bits_after_first_) *
+                        sample_rate_hz_ / frames_after_first_;
+    if (std::abs(mean / target_bps_ - 1.0) <= 0.05) reach_ = Reach::kWithin;
+  }
 }
 
 }  // namespace mocast::codec

@@ -197,7 +197,8 @@ class RateController {
   // of) the coarsest quantizer on average over 2 s still spent over 5 %
   // more than the target, or at the finest over 5 % less (float32 input
   // has only so many bits: the bundled clips at 30 Hz need under 50 kbit/s
-  // at the finest quantizer). The last such window decides.
+  // at the finest quantizer). The last such window decides; EndOfStream
+  // confirms it against the mean.
   enum class Reach { kWithin, kBelowCoarsest, kAboveFinest };
   Reach reach() const { return reach_; }
   // The stream has ended: if no window was judged (a window is judged from
@@ -208,7 +209,12 @@ class RateController {
   // alone: it opens with an intra packet a third to half of its budget at
   // low rates, and judged, the Bandai Namco respond clip (3.5 s) at 24 Hz
   // and 500 bit/s was reported below the coarsest quantizer with its mean
-  // 1 % under.
+  // 1 % under. Then a report is withdrawn if the promise was kept after all
+  // (the mean after the first second within 5 % of the target, every whole
+  // second after the first two within 25 %): near the coarsest quantizer's
+  // reach a 2 s window there can spend over 5 % too much while the promise
+  // holds (the bundled clip cut to 2.8 to 7.9 s at 24, 25 and 30 Hz and 175
+  // to 275 bit/s: 44 reports with the mean within 5 %).
   void EndOfStream();
   static constexpr double kLastReachWindowS = 0.5;
   bool out_of_reach() const { return reach_ != Reach::kWithin; }
@@ -281,6 +287,9 @@ class RateController {
   double inter_gain_ = 6.0;  // index units per halving of inter_long_
   double intra_bits_ = -1;
   int64_t total_bits_ = 0;
+  int64_t bits_after_first_ = 0;  // of packets starting after the first 1 s
+  int64_t frames_after_first_ = 0;
+  int seconds_outside_ = 0;  // ended, from second 2 on, outside 25 %
   int64_t total_frames_ = 0;
   // The current 2 s window (after the first second) of the out-of-reach
   // test: seconds, bits, and the sum of index x seconds.

@@ -448,11 +448,13 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
 
 void StreamEncoder::Flush(std::vector<EncodedPacket>* out) {
   if (header_.mode == CodecMode::kBlock) EmitBlock(out);
+  // The end of the stream has the last word on reach (EndOfStream may
+  // report a clip too short for a window, or withdraw a report whose mean
+  // landed): the report is of the first controller out of reach then.
+  warning_group_ = kNoWarning;
   if (stream_rate_) {
     stream_rate_->EndOfStream();
-    if (stream_rate_->out_of_reach() && warning_group_ == kNoWarning) {
-      warning_group_ = kStreamWarning;
-    }
+    if (stream_rate_->out_of_reach()) warning_group_ = kStreamWarning;
   }
   for (int g = 0; g < kNumJointGroups; ++g) {
     if (!group_rate_[g]) continue;

@@ -73,8 +73,11 @@ class StreamEncoder {
 
   // Empty until the target is found out of reach: below what the coarsest
   // quantizer spends or above what the finest does (RateController::reach,
-  // judged over windows of 2 s from 1 s on and, at Flush, over the last
-  // one); from then on it says so and gives the rate reached so far.
+  // judged over windows of 2 s from 1 s on); from then on it says so and
+  // gives the rate reached so far. Flush has the last word: it judges a
+  // clip too short for a window, and withdraws a report when the promise
+  // was kept after all (the mean after the first second within 5 %, every
+  // whole second after the first two within 25 %).
   std::string rate_warning() const;
   // Bits per second spent on packets so far.
   double measured_bps() const;

@@ -580,6 +580,39 @@ TEST(StreamCodecTest, ALastPartialWindowIsNotJudgedAtTheEnd) {
   }
 }
 
+// Near the coarsest quantizer's reach a 2 s window there can spend over 5 %
+// too much while the mean after the first second, what the promise is
+// about, lands: then nothing is reported. Further below, it still is.
+TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
+  struct Case {
+    double rate, seconds, target;
+    bool reported;
+  };
+  for (const Case c : {Case{24, 2.8, 175, false}, Case{30, 5.8, 175, false},
+                       Case{30, 6.7, 200, false}, Case{24, 4.0, 175, false},
+                       Case{24, 4.0, 100, true}, Case{30, 5.8, 100, true}}) {
+    SCOPED_TRACE(absl::StrCat(c.rate, " Hz, ", c.seconds, " s, ", c.target));
+    motion::Clip clip = motion::Resample(BundledClip(), c.rate).value();
+    clip.frames.conservativeResize(static_cast<int>(c.rate * c.seconds),
+                                   clip.num_channels());
+    EncoderConfig config = Config(CodecMode::kLowDelay, c.target);
+    config.total_frames = clip.num_frames();
+    const Encoded e = Encode(clip, config);
+    double after_first = 0;
+    for (const Packet& p : e.packets) {
+      if (p.first_frame >= c.rate) after_first += p.bytes.size() * 8.0;
+    }
+    const double mean = after_first / (clip.duration_s() - 1);
+    if (c.reported) {
+      EXPECT_THAT(e.warning, HasSubstr("is below what this skeleton needs"));
+      EXPECT_GT(mean, 1.05 * c.target);
+    } else {
+      EXPECT_TRUE(e.warning.empty()) << e.warning;
+      EXPECT_NEAR(mean, c.target, 0.05 * c.target);
+    }
+  }
+}
+
 // The low-delay predictor after levels of 0 (no news of the channel): the
 // velocity term shrinks by kZeroLevelVelocityDamping each frame, so a run of
 // them (a coarse step, a skipped packet) settles instead of extrapolating the
