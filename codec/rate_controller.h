@@ -293,12 +293,11 @@ class RateController {
   int64_t total_frames_ = 0;
   // The current 2 s window (after the first second) of the out-of-reach
   // test: seconds, bits, and the sum of index x seconds.
-  void JudgeReach();     // the window so far (window_s_ > 0)
-  bool judged_ = false;  // whether JudgeReach has run
-
   double window_s_ = 0;
   double window_bits_ = 0;
   double window_index_s_ = 0;
+  void JudgeReach();     // the window so far (window_s_ > 0)
+  bool judged_ = false;  // whether JudgeReach has run
   Reach reach_ = Reach::kWithin;
 };
 

@@ -64,8 +64,8 @@ class StreamEncoder {
                       std::vector<EncodedPacket>* out);
 
   // Ends the stream. Block mode emits the frames of a partial block; in
-  // every mode the rate control judges its last window for reach (see
-  // rate_warning(): a clip under 2 s is judged only here).
+  // every mode the rate control has the last word on reach (see
+  // rate_warning()).
   void Flush(std::vector<EncodedPacket>* out);
 
   // The next packet starts with an intra frame (block mode: the next block).
