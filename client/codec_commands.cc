@@ -119,8 +119,12 @@ void AddEncodeCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "encode",
       "Encode a BVH clip into a .mcs file with the mocast codec at a target "
-      "rate; prints the rate reached (every packet byte) and the stream PSNR "
-      "and VPSNR of the reconstruction.");
+      "rate; prints the rate reached (every packet byte, and the mean after "
+      "the first second, which the rate promise is about) and the stream "
+      "PSNR and VPSNR of the reconstruction, and says so when a target lies "
+      "out of reach (below what the coarsest quantizer spends or above what "
+      "the finest does, so that the mean after the first second missed 5 % "
+      "or a second after the first two missed 25 %).");
   static std::string in, out, mode = "low-delay", groups = "all", group_rates;
   static double rate = 4000, intra_s = 1.0, step = 0;
   cmd->add_option("IN", in, "BVH file")->required();
