@@ -23,10 +23,8 @@ import re
 import subprocess
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PROBE = os.environ.get('PROBE', os.path.join(ROOT, 'build/bench/codec_probe'))
-BVH_DIR = os.environ.get('BVH_DIR',
-                         os.path.join(os.path.dirname(ROOT), 'shared/data/bvh'))
+from rate_control_loss import development_clips, probe_command
+
 GROUPS = ['root_torso', 'neck_head', 'left_arm', 'left_hand', 'right_arm',
           'right_hand', 'left_leg', 'right_leg']
 TOTAL = re.compile(r'outside (\d+)/(\d+)(.*)')
@@ -34,13 +32,10 @@ GROUP = re.compile(r'^\s+(\w+)\s+target\s+\d+\s+after 1 s\s+([\d.]+)')
 
 
 def run(clip, rate, mode, group, target):
-    cmd = [PROBE, os.path.join(BVH_DIR, clip), mode]
-    if rate != 'native':
-        cmd += ['--resample', rate]
     env = dict(os.environ, GROUPRATES='%s=%s' % (group, target),
                MGROUPS=group, LENGTH='1')
-    done = subprocess.run(cmd + [target], capture_output=True, text=True,
-                          env=env)
+    done = subprocess.run(probe_command(clip, rate, mode) + [target],
+                          capture_output=True, text=True, env=env)
     if done.returncode != 0 and 'none of the selected groups' in (
             done.stdout + done.stderr):
         return None  # the skeleton has no such group
@@ -61,10 +56,7 @@ def run(clip, rate, mode, group, target):
 
 def main():
     mode = sys.argv[1] if len(sys.argv) > 1 else 'low-delay'
-    clips = sorted(f for f in os.listdir(BVH_DIR) if f.endswith('.bvh'))
-    if os.environ.get('CLIPS'):
-        keep = os.environ['CLIPS'].split(',')
-        clips = [c for c in clips if any(k in c for k in keep)]
+    clips = development_clips()
     rates = os.environ.get('RATES', '30,native').split(',')
     targets = os.environ.get('TARGETS', '500,2000,8000').split(',')
     groups = os.environ.get('GROUPS', ','.join(GROUPS)).split(',')

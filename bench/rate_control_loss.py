@@ -32,12 +32,26 @@ LINE = re.compile(r'rate\s+([\d.]+)\s+\(after 1 s\s+([\d.]+)\)\s+psnr\s+\S+\s+'
                   r'outside (\d+)/(\d+)(.*)')
 
 
-def run(clip, rate, mode, targets):
+def probe_command(clip, rate, mode):
+    """codec_probe on `clip` (a file in BVH_DIR) at `rate` ('native' or Hz)."""
     cmd = [PROBE, os.path.join(BVH_DIR, clip), mode]
     if rate != 'native':
         cmd += ['--resample', rate]
-    out = subprocess.run(cmd + targets, capture_output=True, text=True,
-                         check=True).stdout
+    return cmd
+
+
+def development_clips():
+    """The BVH files of BVH_DIR, those matching CLIPS=a,b if it is set."""
+    clips = sorted(f for f in os.listdir(BVH_DIR) if f.endswith('.bvh'))
+    if os.environ.get('CLIPS'):
+        keep = os.environ['CLIPS'].split(',')
+        clips = [c for c in clips if any(k in c for k in keep)]
+    return clips
+
+
+def run(clip, rate, mode, targets):
+    out = subprocess.run(probe_command(clip, rate, mode) + targets,
+                         capture_output=True, text=True, check=True).stdout
     points = []
     for line in out.splitlines():
         m = LINE.search(line)
@@ -66,10 +80,7 @@ def rate_at(curve, vpsnr):
 
 def main():
     mode = sys.argv[1] if len(sys.argv) > 1 else 'low-delay'
-    clips = sorted(f for f in os.listdir(BVH_DIR) if f.endswith('.bvh'))
-    if os.environ.get('CLIPS'):
-        keep = os.environ['CLIPS'].split(',')
-        clips = [c for c in clips if any(k in c for k in keep)]
+    clips = development_clips()
     rates = os.environ.get('RATES', '30,native').split(',')
     targets = os.environ.get('TARGETS', '1500,3000,6000,12000,24000').split(',')
     fixed = ['q%d' % i for i in range(96, 229, 4)]

@@ -504,7 +504,6 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
 }
 
 void RateController::JudgeReach() {
-  judged_ = true;
   const double mean_index = window_index_s_ / window_s_;
   if (mean_index >= kMaxStepIndex - 4 &&
       window_bits_ > 1.05 * target_bps_ * window_s_) {
@@ -516,7 +515,9 @@ void RateController::JudgeReach() {
 }
 
 void RateController::EndOfStream() {
-  if (!judged_ && window_s_ >= kLastReachWindowS) JudgeReach();
+  // Windows are judged from 1 s after the first second on.
+  const double after_first_s = frames_after_first_ / sample_rate_hz_;
+  if (after_first_s >= kLastReachWindowS && after_first_s < 1.0) JudgeReach();
   // A window at the edge of the range spent over (or under) the target, but
   // the promise was kept after all (the mean after the first second within
   // 5 % of the target, every whole second after the first two within 25 %):

@@ -296,8 +296,7 @@ class RateController {
   double window_s_ = 0;
   double window_bits_ = 0;
   double window_index_s_ = 0;
-  void JudgeReach();     // the window so far (window_s_ > 0)
-  bool judged_ = false;  // whether JudgeReach has run
+  void JudgeReach();  // the window so far (window_s_ > 0)
   Reach reach_ = Reach::kWithin;
 };
 

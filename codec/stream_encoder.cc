@@ -204,10 +204,6 @@ void StreamEncoder::AccountPacket(
   if (stream_rate_) {
     stream_rate_->Update(static_cast<int64_t>(packet.bytes.size()) * 8,
                          packet.num_frames, packet.intra);
-    if (stream_rate_->out_of_reach() && warning_group_ == kNoWarning) {
-      warning_group_ = kStreamWarning;
-    }
-    return;
   }
   for (int g = 0; g < kNumJointGroups; ++g) {
     if (!group_rate_[g]) continue;
@@ -215,9 +211,21 @@ void StreamEncoder::AccountPacket(
     const int64_t bytes = static_cast<int64_t>(payloads[g].size()) +
                           (payloads[g].empty() ? 0 : 1);
     group_rate_[g]->Update(bytes * 8, packet.num_frames, packet.intra);
-    if (group_rate_[g]->out_of_reach() && warning_group_ == kNoWarning &&
+  }
+  NoteReach();
+}
+
+void StreamEncoder::NoteReach() {
+  if (warning_group_ != kNoWarning) return;
+  if (stream_rate_ && stream_rate_->out_of_reach()) {
+    warning_group_ = kStreamWarning;
+    return;
+  }
+  for (int g = 0; g < kNumJointGroups; ++g) {
+    if (group_rate_[g] && group_rate_[g]->out_of_reach() &&
         config_.group_target_bps[g] > 0) {
       warning_group_ = g;
+      return;
     }
   }
 }
@@ -451,19 +459,12 @@ void StreamEncoder::Flush(std::vector<EncodedPacket>* out) {
   // The end of the stream has the last word on reach (EndOfStream may
   // report a clip too short for a window, or withdraw a report whose mean
   // landed): the report is of the first controller out of reach then.
+  if (stream_rate_) stream_rate_->EndOfStream();
+  for (const std::unique_ptr<RateController>& rate : group_rate_) {
+    if (rate) rate->EndOfStream();
+  }
   warning_group_ = kNoWarning;
-  if (stream_rate_) {
-    stream_rate_->EndOfStream();
-    if (stream_rate_->out_of_reach()) warning_group_ = kStreamWarning;
-  }
-  for (int g = 0; g < kNumJointGroups; ++g) {
-    if (!group_rate_[g]) continue;
-    group_rate_[g]->EndOfStream();
-    if (group_rate_[g]->out_of_reach() && warning_group_ == kNoWarning &&
-        config_.group_target_bps[g] > 0) {
-      warning_group_ = g;
-    }
-  }
+  NoteReach();
 }
 
 }  // namespace mocast::codec

@@ -107,6 +107,9 @@ class StreamEncoder {
   void AccountPacket(
       const Packet& packet,
       const std::array<std::string, motion::kNumJointGroups>& payloads);
+  // Unless a report is set, the first controller out of reach (the
+  // stream's, or a group's with a target of its own) becomes it.
+  void NoteReach();
 
   StreamHeader header_;
   EncoderConfig config_;

@@ -435,6 +435,38 @@ TEST(StreamCodecTest, UnreachableTargetIsReportedOnce) {
   EXPECT_TRUE(ok.warning.empty());
 }
 
+// The bundled cmu-daz_16_36 at 30 Hz looped 8 times (12.8 s): its hands
+// barely move.
+motion::Clip StillHandClip() {
+  const motion::Clip once =
+      motion::Resample(BundledClip("cmu-daz_16_36.bvh"), 30).value();
+  motion::Clip clip = once;
+  clip.frames.resize(8 * once.num_frames(), once.num_channels());
+  for (int k = 0; k < 8; ++k) {
+    clip.frames.middleRows(k * once.num_frames(), once.num_frames()) =
+        once.frames;
+  }
+  return clip;
+}
+
+// The bundled clip resampled to `rate` and cut to `seconds`.
+motion::Clip BundledClipCut(double rate, double seconds) {
+  motion::Clip clip = motion::Resample(BundledClip(), rate).value();
+  clip.frames.conservativeResize(static_cast<int>(rate * seconds),
+                                 clip.num_channels());
+  return clip;
+}
+
+// The mean rate of the packets that start after the first second, in bit/s
+// (what the rate promise is about).
+double MeanAfterFirstSecond(const Encoded& e, const motion::Clip& clip) {
+  double bits = 0;
+  for (const Packet& p : e.packets) {
+    if (p.first_frame >= clip.sample_rate_hz) bits += p.bytes.size() * 8.0;
+  }
+  return bits / (clip.duration_s() - 1);
+}
+
 // A hand that barely moves spends next to nothing on predicted frames at
 // any quantizer: its intra packets are most of its bits, so a target above
 // what they take at the finest quantizer is reported. The low-delay bit
@@ -445,14 +477,7 @@ TEST(StreamCodecTest, UnreachableTargetIsReportedOnce) {
 // bit/s, spent 324 bit/s without a report (now 505, reported; the finest
 // quantizer spends about 496).
 TEST(StreamCodecTest, AStillGroupAtItsOwnTargetReachesTheFinestQuantizer) {
-  const motion::Clip once =
-      motion::Resample(BundledClip("cmu-daz_16_36.bvh"), 30).value();
-  motion::Clip clip = once;
-  clip.frames.resize(8 * once.num_frames(), once.num_channels());
-  for (int k = 0; k < 8; ++k) {
-    clip.frames.middleRows(k * once.num_frames(), once.num_frames()) =
-        once.frames;
-  }
+  const motion::Clip clip = StillHandClip();
   const motion::JointGroup hand = motion::JointGroup::kLeftHand;
   for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
     SCOPED_TRACE(CodecModeName(mode));
@@ -477,14 +502,7 @@ TEST(StreamCodecTest, AStillGroupAtItsOwnTargetReachesTheFinestQuantizer) {
 // the clip looped 8 times, then resampled: 300 bit/s -5.6 %, 400 -8.8 %;
 // -30 % and -33 % before).
 TEST(StreamCodecTest, AStillGroupLandsOnATargetWithinItsReach) {
-  const motion::Clip once =
-      motion::Resample(BundledClip("cmu-daz_16_36.bvh"), 30).value();
-  motion::Clip clip = once;
-  clip.frames.resize(8 * once.num_frames(), once.num_channels());
-  for (int k = 0; k < 8; ++k) {
-    clip.frames.middleRows(k * once.num_frames(), once.num_frames()) =
-        once.frames;
-  }
+  const motion::Clip clip = StillHandClip();
   const motion::JointGroup hand = motion::JointGroup::kLeftHand;
   for (double target : {150.0, 200.0}) {
     SCOPED_TRACE(target);
@@ -549,40 +567,13 @@ TEST(StreamCodecTest, TargetOutOfReachIsReportedForAClipUnderTwoSeconds) {
   }
 }
 
-// ... but a longer clip's last, partial window is not judged at its end: it
-// opens with an intra packet worth a third to half of its budget at low
-// rates. Judged, 7 of these 8 cuts of the bundled clip near the coarsest
-// quantizer's reach were reported below it with their means within 1.5 %
-// of the target (and the Bandai Namco respond clip, 3.5 s, at 24 Hz and
-// 500 bit/s, with its mean 1 % under).
-TEST(StreamCodecTest, ALastPartialWindowIsNotJudgedAtTheEnd) {
-  struct Case {
-    double rate, seconds, target;
-  };
-  for (const Case c :
-       {Case{24, 7.6, 250}, Case{24, 7.6, 275}, Case{25, 7.6, 250},
-        Case{25, 7.6, 275}, Case{30, 7.6, 250}, Case{30, 7.6, 275},
-        Case{25, 3.7, 250}, Case{30, 3.7, 250}}) {
-    SCOPED_TRACE(absl::StrCat(c.rate, " Hz, ", c.seconds, " s, ", c.target));
-    motion::Clip clip = motion::Resample(BundledClip(), c.rate).value();
-    clip.frames.conservativeResize(static_cast<int>(c.rate * c.seconds),
-                                   clip.num_channels());
-    EncoderConfig config = Config(CodecMode::kLowDelay, c.target);
-    config.total_frames = clip.num_frames();
-    const Encoded e = Encode(clip, config);
-    EXPECT_TRUE(e.warning.empty()) << e.warning;
-    double after_first = 0;
-    for (const Packet& p : e.packets) {
-      if (p.first_frame >= c.rate) after_first += p.bytes.size() * 8.0;
-    }
-    EXPECT_NEAR(after_first / (clip.duration_s() - 1), c.target,
-                0.05 * c.target);
-  }
-}
-
 // Near the coarsest quantizer's reach a 2 s window there can spend over 5 %
-// too much while the mean after the first second, what the promise is
-// about, lands: then nothing is reported. Further below, it still is.
+// too much while the promise (the mean after the first second within 5 %,
+// every second after the first two within 25 %) holds: then nothing is
+// reported. The first four cuts of the bundled clip were reported so
+// before; the next eight were once the end of a stream judged every last,
+// partial window (it opens with an intra packet worth a third to half of
+// its budget at low rates). Further below the reach, it still is reported.
 TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
   struct Case {
     double rate, seconds, target;
@@ -590,19 +581,17 @@ TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
   };
   for (const Case c : {Case{24, 2.8, 175, false}, Case{30, 5.8, 175, false},
                        Case{30, 6.7, 200, false}, Case{24, 4.0, 175, false},
+                       Case{24, 7.6, 250, false}, Case{24, 7.6, 275, false},
+                       Case{25, 7.6, 250, false}, Case{25, 7.6, 275, false},
+                       Case{30, 7.6, 250, false}, Case{30, 7.6, 275, false},
+                       Case{25, 3.7, 250, false}, Case{30, 3.7, 250, false},
                        Case{24, 4.0, 100, true}, Case{30, 5.8, 100, true}}) {
     SCOPED_TRACE(absl::StrCat(c.rate, " Hz, ", c.seconds, " s, ", c.target));
-    motion::Clip clip = motion::Resample(BundledClip(), c.rate).value();
-    clip.frames.conservativeResize(static_cast<int>(c.rate * c.seconds),
-                                   clip.num_channels());
+    const motion::Clip clip = BundledClipCut(c.rate, c.seconds);
     EncoderConfig config = Config(CodecMode::kLowDelay, c.target);
     config.total_frames = clip.num_frames();
     const Encoded e = Encode(clip, config);
-    double after_first = 0;
-    for (const Packet& p : e.packets) {
-      if (p.first_frame >= c.rate) after_first += p.bytes.size() * 8.0;
-    }
-    const double mean = after_first / (clip.duration_s() - 1);
+    const double mean = MeanAfterFirstSecond(e, clip);
     if (c.reported) {
       EXPECT_THAT(e.warning, HasSubstr("is below what this skeleton needs"));
       EXPECT_GT(mean, 1.05 * c.target);
