@@ -15,7 +15,8 @@ the seconds outside 25 % of the runs within reach.
   python3 bench/group_rate_accuracy.py [low-delay|block]
 Environment: PROBE (default build/bench/codec_probe), BVH_DIR (default
 ../shared/data/bvh), CLIPS=a,b (substrings), RATES=30,native,
-TARGETS=500,2000,8000, GROUPS=left_arm,... (default all eight).
+TARGETS=500,2000,8000, JOINT_GROUPS=left_arm,... (default all eight;
+not GROUPS, which bash keeps for itself).
 """
 import concurrent.futures
 import os
@@ -57,9 +58,10 @@ def run(clip, rate, mode, group, target):
 def main():
     mode = sys.argv[1] if len(sys.argv) > 1 else 'low-delay'
     clips = development_clips()
+    width = max([len(c) for c in clips] + [24])
     rates = os.environ.get('RATES', '30,native').split(',')
     targets = os.environ.get('TARGETS', '500,2000,8000').split(',')
-    groups = os.environ.get('GROUPS', ','.join(GROUPS)).split(',')
+    groups = os.environ.get('JOINT_GROUPS', ','.join(GROUPS)).split(',')
     runs = means_out = outside = seconds = reported = 0
     with concurrent.futures.ThreadPoolExecutor(2) as pool:
         jobs = [(c, r, g, [pool.submit(run, c, r, mode, g, t)
@@ -84,7 +86,7 @@ def main():
                 cells.append('%s:%+.1f%%/%d/%d%s' % (
                     target, 100 * error, p['outside'], p['seconds'], mark))
             if cells:
-                print('%-24s %-6s %-10s %s' % (clip[:24], rate, group,
+                print('%-*s %-6s %-10s %s' % (width, clip, rate, group,
                                               '  '.join(cells)), flush=True)
     print('%d runs within reach (%d reported out of reach): means outside '
           '5 %%: %d; seconds outside 25 %%: %d/%d' %

@@ -29,6 +29,7 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
   const int64_t first_second =
       codec::FirstFrameOfSecond(1, clip.sample_rate_hz);
   int64_t bytes_after_1s = 0;
+  std::array<double, motion::kNumJointGroups> group_bits{};  // every packet
   std::vector<codec::EncodedPacket> packets;
   motion::FrameMatrix decoded;
   auto drain = [&]() -> absl::Status {
@@ -48,7 +49,9 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
           const auto& span = view->payloads[g];
           payload += static_cast<int64_t>(span.size());
           run.payloads += !span.empty();
-          if (p.packet.first_frame >= first_second && !span.empty()) {
+          if (span.empty()) continue;
+          group_bits[g] += 8.0 * (span.size() + 1);
+          if (p.packet.first_frame >= first_second) {
             run.group_bps_after_1s[g] += 8.0 * (span.size() + 1);
           }
         }
@@ -86,7 +89,12 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
   const double rest_s =
       (clip.num_frames() - first_second) / clip.sample_rate_hz;
   run.bps_after_1s = rest_s > 0 ? bytes_after_1s * 8.0 / rest_s : run.bps;
-  for (double& g : run.group_bps_after_1s) g = rest_s > 0 ? g / rest_s : 0;
+  // A clip of 1 s or less has nothing after its first second: the whole
+  // clip, as for the stream.
+  for (int g = 0; g < motion::kNumJointGroups; ++g) {
+    double& bps = run.group_bps_after_1s[g];
+    bps = rest_s > 0 ? bps / rest_s : group_bits[g] / clip.duration_s();
+  }
   run.rate_warning = encoder->rate_warning();
   ASSIGN_OR_RETURN(metrics::ClipQuality quality,
                    metrics::MeasureClipQuality(clip, run.decoded));

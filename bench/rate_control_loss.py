@@ -81,6 +81,7 @@ def rate_at(curve, vpsnr):
 def main():
     mode = sys.argv[1] if len(sys.argv) > 1 else 'low-delay'
     clips = development_clips()
+    width = max([len(c) for c in clips] + [24])
     rates = os.environ.get('RATES', '30,native').split(',')
     targets = os.environ.get('TARGETS', '1500,3000,6000,12000,24000').split(',')
     fixed = ['q%d' % i for i in range(96, 229, 4)]
@@ -108,7 +109,7 @@ def main():
                 cells.append('%s:%.2f/%.1fdB/%+.0f%%/m%+.0f%%%s' %
                              (target, ratio, p['vpsnr'], p['worst'],
                               100 * mean_error, mark))
-            print('%-24s %-6s %s' % (clip[:24], rate, ' '.join(cells)),
+            print('%-*s %-6s %s' % (width, clip, rate, ' '.join(cells)),
                   flush=True)
     print('rate / fixed-quantizer rate at equal VPSNR: geometric mean %.3f '
           'over %d runs; seconds outside 25 %%: %d/%d; means outside 5 %%: '

@@ -60,6 +60,7 @@ def main():
     if os.environ.get('CLIPS'):
         keep = os.environ['CLIPS'].split(',')
         clips = [c for c in clips if any(k in c for k in keep)]
+    width = max([len(c) for c in clips] + [24])
     rates = os.environ.get('RATES', '30,native').split(',')
     targets = os.environ.get('TARGETS', '1500,3000,6000,12000,24000').split(',')
     logs = [[] for _ in COLUMNS]
@@ -81,7 +82,7 @@ def main():
                 outside += row['outside']
                 promised += row['promised']
                 infeasible += row['infeasible']
-            print('%-24s %-6s %s' % (clip[:24], rate, ' '.join(cells)),
+            print('%-*s %-6s %s' % (width, clip, rate, ' '.join(cells)),
                   flush=True)
     n = len(logs[0])
     print('geometric mean over %d runs (rate / fixed-quantizer rate at equal '
