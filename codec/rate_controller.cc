@@ -123,6 +123,10 @@ RateController::RateController(double target_bps, double sample_rate_hz,
       index_(static_cast<int>(std::lround(index_f_))) {}
 
 double RateController::measured_bps() const {
+  if (frames_after_first_ > 0) {
+    return static_cast<double>(bits_after_first_) * sample_rate_hz_ /
+           static_cast<double>(frames_after_first_);
+  }
   return total_frames_ > 0 ? total_bits_ * sample_rate_hz_ / total_frames_
                            : 0.0;
 }
@@ -147,6 +151,10 @@ int64_t RateController::EndOfSecond(int64_t second) const {
              : next;
 }
 
+bool RateController::IsLastPartialSecond(int64_t second) const {
+  return EndOfSecond(second) < FirstFrameOfSecond(second + 1, sample_rate_hz_);
+}
+
 double RateController::SecondBudget(int64_t second) const {
   return target_bps_ / sample_rate_hz_ *
          static_cast<double>(std::max<int64_t>(
@@ -161,6 +169,15 @@ double RateController::SpentIn(int64_t second) const {
 double RateController::CapBits(int64_t frame) const {
   const int64_t second = SecondOf(frame);
   if (second < 1) return std::numeric_limits<double>::infinity();
+  if (IsLastPartialSecond(second)) {
+    // The rest of the stream may take its mean after the first second to
+    // kEndCapBand over the target, not further.
+    const double per_frame = target_bps_ / sample_rate_hz_;
+    const int64_t first_counted = FirstFrameOfSecond(1, sample_rate_hz_);
+    return per_frame * static_cast<double>(end_frame_ - frame) - bucket_bits_ +
+           kEndCapBand * per_frame *
+               static_cast<double>(end_frame_ - first_counted);
+  }
   return (1 + kCapBand) * SecondBudget(second) - SpentIn(second);
 }
 
@@ -352,6 +369,7 @@ double RateController::IndexWithin(const SecondRest& rest, double index,
 double RateController::GuardIndex(double index) const {
   SecondRest rest;
   if (!RestOfSecond(&rest)) return index;
+  if (IsLastPartialSecond(second_)) return index;  // the end guard's
   return IndexWithin(rest, index, (1 - kGuardBand) * rest.budget - second_bits_,
                      (1 + kGuardBand) * rest.budget - second_bits_);
 }
@@ -381,7 +399,10 @@ double RateController::RescueIndex(double index) const {
   if (!RestOfSecond(&rest)) return index;
   const double high = (1 + kRescueBand) * rest.budget - second_bits_;
   const double low = (1 - kRescueBand) * rest.budget - second_bits_;
-  if (RampedRestBits(rest, kMaxCoarserStep) > high) {
+  // A last, partial second may spend over its share (the end guard keeps
+  // the mean), not under it.
+  if (!IsLastPartialSecond(second_) &&
+      RampedRestBits(rest, kMaxCoarserStep) > high) {
     return std::max(index, IndexForRestBits(rest, std::max(high, 0.0)));
   }
   if (low > 0 && RampedRestBits(rest, -kMaxFinerStep) < low) {
@@ -495,29 +516,36 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   // as the guard nudges) the coarsest quantizer on average, still spent
   // over 5 % more than the target, or at the finest over 5 % less.
   if (!warming_up) {
-    window_s_ += seconds;
-    window_bits_ += static_cast<double>(bits);
-    window_index_s_ += coded_at * seconds;
-    if (window_s_ >= 1.0) JudgeReach();
-    if (window_s_ >= 2.0) window_s_ = window_bits_ = window_index_s_ = 0;
+    for (ReachWindow& w : windows_) {
+      if (w.s < -1e-9) {
+        w.s += seconds;  // not open yet
+        if (w.s > -1e-9) w.s = 0;
+        continue;
+      }
+      w.s += seconds;
+      w.bits += static_cast<double>(bits);
+      w.index_s += coded_at * seconds;
+      if (w.s >= 1.0) JudgeReach(w);
+      if (w.s >= 2.0) w = ReachWindow{};
+    }
   }
 }
 
-void RateController::JudgeReach() {
-  const double mean_index = window_index_s_ / window_s_;
-  if (mean_index >= kMaxStepIndex - 4 &&
-      window_bits_ > 1.05 * target_bps_ * window_s_) {
+void RateController::JudgeReach(const ReachWindow& w) {
+  const double mean_index = w.index_s / w.s;
+  if (mean_index >= kMaxStepIndex - 4 && w.bits > 1.05 * target_bps_ * w.s) {
     reach_ = Reach::kBelowCoarsest;
   }
-  if (mean_index <= 4 && window_bits_ < 0.95 * target_bps_ * window_s_) {
+  if (mean_index <= 4 && w.bits < 0.95 * target_bps_ * w.s) {
     reach_ = Reach::kAboveFinest;
   }
 }
 
 void RateController::EndOfStream() {
-  // Windows are judged from 1 s after the first second on.
-  const double after_first_s = frames_after_first_ / sample_rate_hz_;
-  if (after_first_s >= kLastReachWindowS && after_first_s < 1.0) JudgeReach();
+  // A window is judged from 1 s on: the last one, if shorter, now.
+  for (const ReachWindow& w : windows_) {
+    if (w.s >= kLastReachWindowS && w.s < 1.0) JudgeReach(w);
+  }
   // A window at the edge of the range spent over (or under) the target, but
   // the promise was kept after all (the mean after the first second within
   // 5 % of the target, every whole second after the first two within 25 %):

@@ -47,6 +47,7 @@
 #define MOCAST_CODEC_RATE_CONTROLLER_H_
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <functional>
 
@@ -140,17 +141,35 @@ class RateController {
   // The last calendar second is then budgeted for the frames it has, and in
   // the last drain_s a second guard holds the rest of the stream so that its
   // mean after the first second ends within kEndBand of the target (the
-  // second's guard still has the last word). Without it a clip of a few
-  // seconds missed its mean by up to 10 %: the intra packet that opens its
-  // last, partial second is a third to half of that part's bits at low
-  // rates. Reasoned for one packet per frame (low delay): block mode keeps
-  // its index across blocks, and with this its means got worse.
+  // second's guard still has the last word, except in a last, partial
+  // second: that is not a whole second, the promise does not cover it, and
+  // there the end guard alone holds the index, without the rescue towards
+  // coarser steps, and the cap is the mean's, kEndCapBand over the target
+  // (CapBits)). Without the end guard a clip of a
+  // few seconds missed its mean by up to 10 %: the intra packet that opens
+  // its last, partial second is a third to half of that part's bits at low
+  // rates. Guarding that part like a whole second, its intra packet alone
+  // could fill the part's budget and the part's last frames went at the
+  // coarsest step: the Bandai Namco respond clip cut to its last 2.1 s at
+  // 3000 / 6000 / 12000 bit/s ended 8.0 / 8.9 / 5.3 % under (now 4.7 / 2.9
+  // / 1.8 %). Reasoned for one packet per frame (low delay): block mode
+  // keeps its index across blocks, and with this its means got worse.
   void SetEndFrame(int64_t end_frame);
   static constexpr double kEndBand = 0.03;
+  // The cap of a last, partial second: the mean after the first second at
+  // most this much over the target. Without it (no cap there) the bundled
+  // clip cut to 2.8 s at 24 Hz and 175 bit/s ended 9.7 % over, near the
+  // coarsest quantizer's reach; on 54 variants of the development clips
+  // (bench/clip_variants.py) 0.03 / 0.045 / 0.049 gave rate_control_loss.py
+  // ratios of 1.325 / 1.312 / 1.310 and 16 / 15 / 15 means outside 5 %.
+  static constexpr double kEndCapBand = 0.045;
   // The frame after the last of calendar second `second`: the first of the
   // next, or the end of the stream if that comes first (and has not been
   // passed: frames past a known end are budgeted as a live stream's).
   int64_t EndOfSecond(int64_t second) const;
+  // Whether calendar second `second` ends at the known end of the stream
+  // before it is whole.
+  bool IsLastPartialSecond(int64_t second) const;
 
   // Accounts for one packet of `bits` covering `frames` frames.
   void Update(int64_t bits, int frames, bool intra);
@@ -185,7 +204,9 @@ class RateController {
   // The bits the packet starting at `frame` may spend without taking its
   // calendar second over the cap (+23 %, inside the promised 25 %), counting
   // what the second has spent; infinity in the first second, which holds no
-  // promise.
+  // promise. In a last, partial second (no promise of its own) the bits that
+  // take the stream's mean after the first second kEndCapBand over the
+  // target.
   double CapBits(int64_t frame) const;
   // The next packet is coded at `index` instead of step_index() (a packet
   // that would have broken the cap): Update() accounts its bits there and
@@ -201,24 +222,28 @@ class RateController {
   // confirms it against the mean.
   enum class Reach { kWithin, kBelowCoarsest, kAboveFinest };
   Reach reach() const { return reach_; }
-  // The stream has ended: if no window was judged (a window is judged from
-  // 1 s on, so a clip under 2 s never was: the bundled cmu-daz_16_36, 1.6
-  // s, at 30 Hz and 64 kbit/s spent 45.6 kbit/s after its first second at
-  // the finest quantizer without a report), the one there is, if at least
-  // kLastReachWindowS long. A longer clip's last, partial window is left
-  // alone: it opens with an intra packet a third to half of its budget at
-  // low rates, and judged, the Bandai Namco respond clip (3.5 s) at 24 Hz
-  // and 500 bit/s was reported below the coarsest quantizer with its mean
-  // 1 % under. Then a report is withdrawn if the promise was kept after all
-  // (the mean after the first second within 5 % of the target, every whole
-  // second after the first two within 25 %): near the coarsest quantizer's
-  // reach a 2 s window there can spend over 5 % too much while the promise
-  // holds (the bundled clip cut to 2.8 to 7.9 s at 24, 25 and 30 Hz and 175
-  // to 275 bit/s: 44 reports with the mean within 5 %).
+  // The stream has ended: the last window, if it is shorter than 1 s (a
+  // window is judged from 1 s on) but at least kLastReachWindowS long, is
+  // judged now (a clip under 2 s had no window judged: the bundled
+  // cmu-daz_16_36, 1.6 s, at 30 Hz and 64 kbit/s spent 45.6 kbit/s after
+  // its first second at the finest quantizer without a report). Then a
+  // report is withdrawn if the promise was kept after all (the mean after
+  // the first second within 5 % of the target, every whole second after the
+  // first two within 25 %): a last window opens with an intra packet, a
+  // third to half of its budget at low rates (the Bandai Namco respond clip,
+  // 3.5 s, at 24 Hz and 500 bit/s was reported below the coarsest quantizer
+  // with its mean 1 % under), and near the coarsest quantizer's reach a 2 s
+  // window can spend over 5 % too much while the promise holds (the bundled
+  // clip cut to 2.8 to 7.9 s at 24, 25 and 30 Hz and 175 to 275 bit/s: 44
+  // reports with the mean within 5 %).
   void EndOfStream();
   static constexpr double kLastReachWindowS = 0.5;
   bool out_of_reach() const { return reach_ != Reach::kWithin; }
-  // The rate spent so far, in bit/s.
+  // The rate spent so far, in bit/s: after the first second once there is
+  // one (what the promise covers; the first second finds the operating
+  // point, and counting it, a report of the finest quantizer's reach said
+  // 13148 bit/s where that quantizer spends 15865 after the first second),
+  // else from the start.
   double measured_bps() const;
 
  private:
@@ -246,14 +271,17 @@ class RateController {
   double IndexWithin(const SecondRest& rest, double index, double low,
                      double high) const;
   // The index for the rest of the second: `index` unless that would end the
-  // second outside the guard band, then the index ending it on the edge.
+  // second outside the guard band, then the index ending it on the edge
+  // (not in a last, partial second).
   double GuardIndex(double index) const;
   // Within drain_s of a known end: the same for the rest of the stream and
   // its mean after the first second, within kEndBand of the target.
   double EndGuardIndex(double index) const;
   // `index` (already within the speed limit) unless even moving at the
   // limit from here the second would end beyond the rescue band: then the
-  // index that ends it on that edge, however far.
+  // index that ends it on that edge, however far (in a last, partial
+  // second only the lower edge: jumping finer still brings a short clip to
+  // the finest quantizer in time to judge its reach).
   double RescueIndex(double index) const;
   // Moves index_ to `index`, rescaling the bit models to it.
   void Rescale(int index);
@@ -291,12 +319,20 @@ class RateController {
   int64_t frames_after_first_ = 0;
   int seconds_outside_ = 0;  // ended, from second 2 on, outside 25 %
   int64_t total_frames_ = 0;
-  // The current 2 s window (after the first second) of the out-of-reach
-  // test: seconds, bits, and the sum of index x seconds.
-  double window_s_ = 0;
-  double window_bits_ = 0;
-  double window_index_s_ = 0;
-  void JudgeReach();  // the window so far (window_s_ > 0)
+  // The 2 s windows (after the first second) of the out-of-reach test:
+  // seconds, bits, and the sum of index x seconds. Two, the second opening
+  // 1 s after the first, so that some window starts at every whole second
+  // and a clip's last second is judged: the index walking to the finest
+  // quantizer at the start of a window kept its mean above 4 units, and a
+  // hand that barely moves ended 60 to 70 % under a target of 2000 bit/s
+  // on a clip of 3.2 s without a report.
+  struct ReachWindow {
+    double s = 0;  // negative: opens in -s seconds
+    double bits = 0;
+    double index_s = 0;
+  };
+  std::array<ReachWindow, 2> windows_ = {ReachWindow{}, ReachWindow{-1.0}};
+  void JudgeReach(const ReachWindow& w);  // the window so far (w.s > 0)
   Reach reach_ = Reach::kWithin;
 };
 

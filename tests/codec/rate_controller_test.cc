@@ -110,13 +110,17 @@ TEST(KnownEndTest, TheLastSecondIsBudgetedForItsFrames) {
   FirstSecondOnTarget(file);
   EXPECT_EQ(live.EndOfSecond(1), 60);
   EXPECT_EQ(file.EndOfSecond(1), 40);
-  // The cap is 23 % over the second's budget: 3000 bits, or 1000 for the
-  // 10 frames the file has.
+  // The cap is 23 % over a whole second's budget of 3000 bits. The file's
+  // second 1 is its last and has 10 frames: there the rest of the stream
+  // may take the mean after the first second (10 frames, 1000 bits at the
+  // target) up to kEndCapBand over the target.
+  const double end_cap = RateController::kEndCapBand * 1000;
   EXPECT_NEAR(live.CapBits(30), 1.23 * 3000, 1e-9);
-  EXPECT_NEAR(file.CapBits(30), 1.23 * 1000, 1e-9);
+  EXPECT_NEAR(file.CapBits(30), 1000 + end_cap, 1e-9);
   live.Update(600, 1, true);
   file.Update(600, 1, true);
-  EXPECT_NEAR(file.CapBits(31), 1.23 * 1000 - 600, 1e-9);
+  EXPECT_NEAR(live.CapBits(31), 1.23 * 3000 - 600, 1e-9);
+  EXPECT_NEAR(file.CapBits(31), 900 - (600 - 100) + end_cap, 1e-9);
   // A stream that runs past its stated end: from there its seconds are whole
   // again, and its packets are not starved by a budget of the frames it
   // said it had.

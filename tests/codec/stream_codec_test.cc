@@ -435,14 +435,14 @@ TEST(StreamCodecTest, UnreachableTargetIsReportedOnce) {
   EXPECT_TRUE(ok.warning.empty());
 }
 
-// The bundled cmu-daz_16_36 at 30 Hz looped 8 times (12.8 s): its hands
-// barely move.
-motion::Clip StillHandClip() {
+// The bundled cmu-daz_16_36 at 30 Hz looped `times` times (1.6 s each):
+// its hands barely move.
+motion::Clip StillHandClip(int times = 8) {
   const motion::Clip once =
       motion::Resample(BundledClip("cmu-daz_16_36.bvh"), 30).value();
   motion::Clip clip = once;
-  clip.frames.resize(8 * once.num_frames(), once.num_channels());
-  for (int k = 0; k < 8; ++k) {
+  clip.frames.resize(times * once.num_frames(), once.num_channels());
+  for (int k = 0; k < times; ++k) {
     clip.frames.middleRows(k * once.num_frames(), once.num_frames()) =
         once.frames;
   }
@@ -465,6 +465,29 @@ double MeanAfterFirstSecond(const Encoded& e, const motion::Clip& clip) {
     if (p.first_frame >= clip.sample_rate_hz) bits += p.bytes.size() * 8.0;
   }
   return bits / (clip.duration_s() - 1);
+}
+
+// What a group's target counts: its payload and a length byte (the
+// packets' masks and flags, 2 to 3 bytes an intra packet, are the
+// stream's). Expects their mean after the first second within 5 % of
+// `target`, and every whole second after the first two within 25 %.
+void ExpectGroupOnTarget(const Encoded& e, const motion::Clip& clip,
+                         motion::JointGroup group, double target) {
+  const double fs = clip.sample_rate_hz;
+  const int seconds = static_cast<int>(clip.num_frames() / fs);
+  std::vector<double> bits(seconds + 1, 0.0);
+  double after_first = 0;
+  for (const Packet& p : e.packets) {
+    const PacketView view = ParsePacket(AsBytes(p.bytes)).value();
+    const size_t n = view.payloads[static_cast<int>(group)].size();
+    const double b = n > 0 ? 8.0 * (n + 1) : 0.0;
+    bits[static_cast<int>(p.first_frame / fs)] += b;
+    if (p.first_frame >= fs) after_first += b;
+  }
+  EXPECT_NEAR(after_first / (clip.duration_s() - 1), target, 0.05 * target);
+  for (int s = 2; s < seconds; ++s) {
+    EXPECT_NEAR(bits[s], target, 0.25 * target) << "second " << s;
+  }
 }
 
 // A hand that barely moves spends next to nothing on predicted frames at
@@ -513,24 +536,7 @@ TEST(StreamCodecTest, AStillGroupLandsOnATargetWithinItsReach) {
     c.total_frames = clip.num_frames();
     const Encoded e = Encode(clip, c);
     EXPECT_TRUE(e.warning.empty()) << e.warning;
-    // What a group's target counts: its payload and a length byte (the
-    // packets' masks and flags, 2 to 3 bytes an intra packet here, are the
-    // stream's).
-    const double fs = clip.sample_rate_hz;
-    const int seconds = static_cast<int>(clip.num_frames() / fs);
-    std::vector<double> bits(seconds + 1, 0.0);
-    double after_first = 0;
-    for (const Packet& p : e.packets) {
-      const PacketView view = ParsePacket(AsBytes(p.bytes)).value();
-      const size_t n = view.payloads[static_cast<int>(hand)].size();
-      const double b = n > 0 ? 8.0 * (n + 1) : 0.0;
-      bits[static_cast<int>(p.first_frame / fs)] += b;
-      if (p.first_frame >= fs) after_first += b;
-    }
-    EXPECT_NEAR(after_first / (clip.duration_s() - 1), target, 0.05 * target);
-    for (int s = 2; s < seconds; ++s) {
-      EXPECT_NEAR(bits[s], target, 0.25 * target) << "second " << s;
-    }
+    ExpectGroupOnTarget(e, clip, hand, target);
   }
 }
 
@@ -567,6 +573,28 @@ TEST(StreamCodecTest, TargetOutOfReachIsReportedForAClipUnderTwoSeconds) {
   }
 }
 
+// A hand that barely moves, at a target four times what it needs at the
+// finest quantizer (about 500 bit/s), on a clip of 3.2 s: the index walks
+// to the finest within its first 2 s window but not soon enough for the
+// window's mean index to be 4 units or less, and the clip ends 0.2 s into
+// the next window, too short to judge; so a window now also opens at every
+// odd second (before, 774.5 bit/s after the first second, the packets'
+// bytes, and nothing said).
+TEST(StreamCodecTest, TargetAboveAGroupsReachIsReportedOnAShortClip) {
+  const motion::Clip clip = StillHandClip(2);
+  const motion::JointGroup hand = motion::JointGroup::kLeftHand;
+  EncoderConfig c;
+  c.mode = CodecMode::kLowDelay;
+  c.group_target_bps[static_cast<int>(hand)] = 2000;
+  c.groups = GroupBit(hand);
+  c.total_frames = clip.num_frames();
+  const Encoded e = Encode(clip, c);
+  EXPECT_THAT(e.warning,
+              HasSubstr("target 2000 bit/s is above what group left_hand "
+                        "needs at the finest quantizer"));
+  EXPECT_LT(MeanAfterFirstSecond(e, clip), 0.95 * 2000);
+}
+
 // Near the coarsest quantizer's reach a 2 s window there can spend over 5 %
 // too much while the promise (the mean after the first second within 5 %,
 // every second after the first two within 25 %) holds: then nothing is
@@ -599,6 +627,26 @@ TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
       EXPECT_TRUE(e.warning.empty()) << e.warning;
       EXPECT_NEAR(mean, c.target, 0.05 * c.target);
     }
+  }
+}
+
+// A last, partial second holds no promise of its own: the mean after the
+// first second does. Guarded like a whole second (its budget its frames'
+// share), its intra packet could take most of that and its last frames
+// went coarse (the bundled clip at 24 Hz cut to 2.2 s, 1500 bit/s: 5.4 %
+// under); uncapped, the mean could go over (cut to 2.6 s, 750 bit/s: the
+// cap of a whole second 5.1 % over). Now the end guard alone holds its
+// index and the mean caps its packets.
+TEST(StreamCodecTest, ALastPartialSecondIsHeldToTheMean) {
+  for (const auto& [seconds, target] :
+       {std::pair{2.2, 1500.0}, std::pair{2.6, 750.0}}) {
+    SCOPED_TRACE(absl::StrCat(seconds, " s, ", target));
+    const motion::Clip clip = BundledClipCut(24, seconds);
+    EncoderConfig config = Config(CodecMode::kLowDelay, target);
+    config.total_frames = clip.num_frames();
+    const Encoded e = Encode(clip, config);
+    EXPECT_TRUE(e.warning.empty()) << e.warning;
+    EXPECT_NEAR(MeanAfterFirstSecond(e, clip), target, 0.05 * target);
   }
 }
 
