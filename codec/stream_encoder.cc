@@ -57,6 +57,21 @@ int LongestBlock(double sample_rate_hz, int max_frames) {
   }
   return longest;
 }
+
+// Moves `rate`'s index for the next packet 8, 16, 32... units coarser until
+// bits_at(index) fits `cap`; whether it fits at last.
+bool CoarsenToCap(RateController& rate, double cap,
+                  const std::function<double(int)>& bits_at) {
+  int index = rate.step_index();
+  double bits = bits_at(index);
+  for (int step = 8; index < kMaxStepIndex && bits > cap; step *= 2) {
+    index = std::min(index + step, kMaxStepIndex);
+    bits = bits_at(index);
+  }
+  if (index != rate.step_index()) rate.CodeNextAt(index);
+  return bits <= cap;
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
@@ -275,6 +290,11 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
       groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
       continue;
     }
+    if (!intra && group_rate_[g] && config_.group_target_bps[g] > 0 &&
+        !FitGroupToCap(g, frame)) {
+      groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
+      continue;
+    }
     groups_[g]->EncodeFrame(frame.data(), intra, StepIndex(g),
                             packet.reconstruction.data(), &payloads[g]);
   }
@@ -330,14 +350,22 @@ bool StreamEncoder::FitPacketToCap(absl::Span<const double> frame) {
     }
     return BuildPacket(false, 0, payloads).size() * 8.0;
   };
-  int index = stream_rate_->step_index();
-  double bits = bits_at(index);
-  for (int step = 8; index < kMaxStepIndex && bits > cap; step *= 2) {
-    index = std::min(index + step, kMaxStepIndex);
-    bits = bits_at(index);
-  }
-  if (index != stream_rate_->step_index()) stream_rate_->CodeNextAt(index);
-  return bits <= cap;
+  return CoarsenToCap(*stream_rate_, cap, bits_at);
+}
+
+bool StreamEncoder::FitGroupToCap(int g, absl::Span<const double> frame) {
+  RateController& rate = *group_rate_[g];
+  const double cap = rate.CapBits(frames_in_);
+  if (cap >= 8 * rate.wanted_bits_per_frame() + 64) return true;
+  std::vector<double> scratch(frame.size());
+  std::string payload;
+  // What the group's controller counts: the payload and its length byte.
+  auto bits_at = [&](int index) {
+    GroupEncoder copy(*groups_[g]);
+    copy.EncodeFrame(frame.data(), false, index, scratch.data(), &payload);
+    return payload.empty() ? 0.0 : (payload.size() + 1) * 8.0;
+  };
+  return CoarsenToCap(rate, cap, bits_at);
 }
 
 int StreamEncoder::BlockIndex(RateController& rate, int64_t first, int frames,

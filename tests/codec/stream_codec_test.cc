@@ -630,6 +630,24 @@ TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
   }
 }
 
+// A group's packets obey a cap of their own, as the stream's do
+// (RateController::CapBits): the bundled cmu-daz_16_36 (1.6 s at 120 Hz)
+// with its right leg alone at 500 bit/s ended 15.2 % over, its last 0.6 s
+// under no cap at all (now within 5 %).
+TEST(StreamCodecTest, AGroupTargetIsCappedLikeTheStreams) {
+  const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
+  const motion::JointGroup leg = motion::JointGroup::kRightLeg;
+  EncoderConfig c;
+  c.mode = CodecMode::kLowDelay;
+  c.group_target_bps[static_cast<int>(leg)] = 500;
+  c.groups = GroupBit(leg);
+  c.total_frames = clip.num_frames();
+  const Encoded e = Encode(clip, c);
+  EXPECT_TRUE(e.warning.empty()) << e.warning;
+  ExpectGroupOnTarget(e, clip, leg, 500);
+  EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+}
+
 // A last, partial second holds no promise of its own: the mean after the
 // first second does. Guarded like a whole second (its budget its frames'
 // share), its intra packet could take most of that and its last frames
