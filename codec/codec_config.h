@@ -78,7 +78,9 @@ struct EncoderConfig {
   // (a file), else 0 (a live stream). Not in the bitstream. Low-delay mode
   // then budgets the last, partial second for its frames and guards the
   // mean over the last 2 s, so that it lands on the target also for clips
-  // of a few seconds (RateController::SetEndFrame); block mode ignores it.
+  // of a few seconds (RateController::SetEndFrame); block mode budgets
+  // the last second likewise and, over the last 2 s, aims its blocks at
+  // what lands the mean (RateControllerTiming::drain_to_end).
   // Frames past it are still coded, as in a live stream's last second.
   int64_t total_frames = 0;
 };

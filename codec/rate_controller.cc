@@ -102,11 +102,19 @@ int64_t FirstFrameOfSecond(int64_t second, double sample_rate_hz) {
 }
 
 RateControllerTiming RateControllerTiming::LowDelay() {
-  return {.average_s = 0.05, .correct_s = 0.3, .drain_s = 2.0, .rescue = true};
+  return {.average_s = 0.05,
+          .correct_s = 0.3,
+          .drain_s = 2.0,
+          .rescue = true,
+          .drain_to_end = false};
 }
 
 RateControllerTiming RateControllerTiming::Block() {
-  return {.average_s = 0.2, .correct_s = 0.1, .drain_s = 2.0, .rescue = false};
+  return {.average_s = 0.2,
+          .correct_s = 0.1,
+          .drain_s = 2.0,
+          .rescue = false,
+          .drain_to_end = true};
 }
 
 RateController::RateController(double target_bps, double sample_rate_hz,
@@ -480,11 +488,18 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       intra_bits_ < 0 ? 0.0 : intra_bits_ / frames_per_intra_;
   const double expected =
       std::max(inter * (1.0 - 1.0 / frames_per_intra_) + intra_share, 1e-3);
+  double drain_s = timing_.drain_s;
+  if (timing_.drain_to_end && end_frame_ > 0 && total_frames_ < end_frame_ &&
+      !warming_up) {
+    drain_s =
+        std::min(drain_s, static_cast<double>(end_frame_ - total_frames_) /
+                              sample_rate_hz_);
+  }
   const double wanted =
       target_per_frame *
-      std::clamp(1.0 - bucket_bits_ / (target_per_frame * sample_rate_hz_ *
-                                       timing_.drain_s),
-                 0.25, 4.0);
+      std::clamp(
+          1.0 - bucket_bits_ / (target_per_frame * sample_rate_hz_ * drain_s),
+          0.25, 4.0);
   wanted_bits_per_frame_ = wanted;
   inter_gain_ = std::clamp(8.0 * expected / gain_channels_, kMinGain, kMaxGain);
   // The slow loop: towards the index at which the model spends `wanted`.

@@ -86,6 +86,15 @@ struct RateControllerTiming {
   // (RescueIndex: reasoned for one packet per frame; block mode has its
   // block search, and a block at 120 Hz ended a second 34 % under with it).
   bool rescue;
+  // Whether, with a known end (SetEndFrame), the bucket drains over what is
+  // left of the stream once that is less than drain_s, so that the last
+  // blocks spend what the earlier ones saved (block mode, whose blocks aim
+  // at wanted_bits_per_frame(): on the 54 variants of bench/clip_variants.py
+  // rate_control_loss.py block went from 1.297 and 16 of 540 means outside
+  // 5 % to 1.244 and 7; low delay has its end guard, and with this measured
+  // 1.304 and 17 of 540 against 1.299 and 15 on the development clips and
+  // the variants).
+  bool drain_to_end;
 
   // One packet per frame: a slow, steady loop (the guard keeps the seconds).
   static RateControllerTiming LowDelay();

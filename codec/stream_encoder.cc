@@ -141,9 +141,9 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
   const RateControllerTiming timing = header_.mode == CodecMode::kBlock
                                           ? RateControllerTiming::Block()
                                           : RateControllerTiming::LowDelay();
-  // A known length helps the low-delay controller's mean on short clips
-  // (RateController::SetEndFrame); block mode keeps its index across blocks,
-  // and with the length its means measured worse (bench/README.md).
+  // A known length helps the controllers' means on short clips
+  // (RateController::SetEndFrame; in block mode the bucket drains into the
+  // frames left, RateControllerTiming::drain_to_end).
   const bool low_delay = header_.mode == CodecMode::kLowDelay;
   // A fixed quantizer needs no rate control.
   const bool fixed = config_.fixed_step_index >= 0;
@@ -158,10 +158,8 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
       group_rate_[static_cast<int>(g)] = std::make_unique<RateController>(
           t > 0 ? t : 1e-3, fs, frames_per_intra_,
           static_cast<int>(header_.skeleton.group_channels(g).size()), timing);
-      if (low_delay) {
-        group_rate_[static_cast<int>(g)]->SetEndFrame(config_.total_frames);
-        group_rate_[static_cast<int>(g)]->SetSparseRescale(true);
-      }
+      group_rate_[static_cast<int>(g)]->SetEndFrame(config_.total_frames);
+      if (low_delay) group_rate_[static_cast<int>(g)]->SetSparseRescale(true);
     }
   }
   if (!per_group_ && !fixed) {
@@ -173,7 +171,7 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
     }
     stream_rate_ = std::make_unique<RateController>(
         config_.target_bps, fs, frames_per_intra_, channels, timing);
-    if (low_delay) stream_rate_->SetEndFrame(config_.total_frames);
+    stream_rate_->SetEndFrame(config_.total_frames);
   }
   if (header_.mode == CodecMode::kBlock) {
     block_.resize(header_.block_frames, header_.skeleton.num_channels());

@@ -668,6 +668,24 @@ TEST(StreamCodecTest, ALastPartialSecondIsHeldToTheMean) {
   }
 }
 
+// Block mode told the stream's length drains what its blocks saved or
+// overspent into the frames left over the last 2 s, so that a short clip's
+// mean lands (RateControllerTiming::drain_to_end): the bundled clip at 30
+// Hz cut to 2.2 s ended 7.1 / 6.8 / 7.3 % over at 3000 / 6000 / 12000
+// bit/s when block mode ignored the length (now within 0.4 %).
+TEST(StreamCodecTest, BlockModeToldTheLengthLandsAShortClipsMean) {
+  const motion::Clip clip = BundledClipCut(30, 2.2);
+  for (double target : {3000.0, 6000.0, 12000.0}) {
+    SCOPED_TRACE(target);
+    EncoderConfig config = Config(CodecMode::kBlock, target);
+    config.total_frames = clip.num_frames();
+    const Encoded e = Encode(clip, config);
+    EXPECT_TRUE(e.warning.empty()) << e.warning;
+    EXPECT_NEAR(MeanAfterFirstSecond(e, clip), target, 0.05 * target);
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+  }
+}
+
 // The low-delay predictor after levels of 0 (no news of the channel): the
 // velocity term shrinks by kZeroLevelVelocityDamping each frame, so a run of
 // them (a coarse step, a skipped packet) settles instead of extrapolating the
