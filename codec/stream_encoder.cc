@@ -352,6 +352,8 @@ bool StreamEncoder::FitPacketToCap(absl::Span<const double> frame) {
 }
 
 bool StreamEncoder::FitGroupToCap(int g, absl::Span<const double> frame) {
+  // Lossless mode has its group controllers but drops nothing for them.
+  if (header_.mode != CodecMode::kLowDelay) return true;
   RateController& rate = *group_rate_[g];
   const double cap = rate.CapBits(frames_in_);
   if (cap >= 8 * rate.wanted_bits_per_frame() + 64) return true;

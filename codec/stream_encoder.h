@@ -94,9 +94,9 @@ class StreamEncoder {
   // 32... units coarser (trials on copies) until it fits; false if it does
   // not fit even at the coarsest (then nothing is sent).
   bool FitPacketToCap(absl::Span<const double> frame);
-  // The same for group `g`'s payload under its own controller (per-group
-  // targets): false if it does not fit even at the coarsest (then the
-  // group's payload is left empty: nothing new for it in this frame).
+  // The same for group `g`'s payload under its own controller (low delay,
+  // per-group targets): false if it does not fit even at the coarsest (then
+  // the group's payload is left empty: nothing new for it in this frame).
   bool FitGroupToCap(int g, absl::Span<const double> frame);
   // Per-group targets: tells each group's controller how many of its
   // channels moved in the last second.

@@ -146,10 +146,9 @@ TEST(StreamCodecTest, DeterministicOnEveryDevelopmentClip) {
   }
 }
 
-TEST(StreamCodecTest, LosslessReturnsFloat32BitForBit) {
-  const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
-  const Encoded e = Encode(clip, Config(CodecMode::kLossless, 0));
-  const motion::FrameMatrix decoded = Decode(e);
+void ExpectFloat32BitForBit(const motion::Clip& clip,
+                            const motion::FrameMatrix& decoded) {
+  ASSERT_EQ(decoded.rows(), clip.num_frames());
   for (int f = 0; f < clip.num_frames(); ++f) {
     for (int c = 0; c < clip.num_channels(); ++c) {
       const float want = static_cast<float>(clip.frames(f, c));
@@ -158,6 +157,18 @@ TEST(StreamCodecTest, LosslessReturnsFloat32BitForBit) {
           << "frame " << f << " channel " << c;
     }
   }
+}
+
+TEST(StreamCodecTest, LosslessReturnsFloat32BitForBit) {
+  const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
+  const Encoded e = Encode(clip, Config(CodecMode::kLossless, 0));
+  ExpectFloat32BitForBit(clip, Decode(e));
+  // Rate targets of a group's, and the stream's length, are no business of
+  // the lossless mode: nothing is dropped to meet them.
+  EncoderConfig targets = Config(CodecMode::kLossless, 0);
+  for (double& t : targets.group_target_bps) t = 100;
+  targets.total_frames = clip.num_frames();
+  ExpectFloat32BitForBit(clip, Decode(Encode(clip, targets)));
   // Special values survive too: -0, denormals, huge values.
   motion::Clip odd = clip;
   odd.frames.row(3).setConstant(-0.0);
