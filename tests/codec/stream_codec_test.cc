@@ -660,12 +660,13 @@ TEST(StreamCodecTest, AGroupTargetIsCappedLikeTheStreams) {
 }
 
 // A last, partial second holds no promise of its own: the mean after the
-// first second does. Guarded like a whole second (its budget its frames'
-// share), its intra packet could take most of that and its last frames
-// went coarse (the bundled clip at 24 Hz cut to 2.2 s, 1500 bit/s: 5.4 %
-// under); uncapped, the mean could go over (cut to 2.6 s, 750 bit/s: the
-// cap of a whole second 5.1 % over). Now the end guard alone holds its
-// index and the mean caps its packets.
+// first second does. Under a whole second's rules (its guard, and a cap
+// 23 % over its frames' share) its intra packet could take most of its
+// budget and its last frames went coarse, or the mean went over: the
+// bundled clip at 24 Hz cut to 2.2 s, 1500 bit/s, ended 5.4 % under, cut
+// to 2.6 s, 750 bit/s, 5.1 % over. Now the end guard alone holds its index
+// and the mean caps its packets (without that cap, see
+// AReportOfReachStandsOnlyIfTheMeanMissed).
 TEST(StreamCodecTest, ALastPartialSecondIsHeldToTheMean) {
   for (const auto& [seconds, target] :
        {std::pair{2.2, 1500.0}, std::pair{2.6, 750.0}}) {
