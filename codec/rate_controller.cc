@@ -180,11 +180,7 @@ double RateController::CapBits(int64_t frame) const {
   if (IsLastPartialSecond(second)) {
     // The rest of the stream may take its mean after the first second to
     // kEndCapBand over the target, not further.
-    const double per_frame = target_bps_ / sample_rate_hz_;
-    const int64_t first_counted = FirstFrameOfSecond(1, sample_rate_hz_);
-    return per_frame * static_cast<double>(end_frame_ - frame) - bucket_bits_ +
-           kEndCapBand * per_frame *
-               static_cast<double>(end_frame_ - first_counted);
+    return MeanLandingBits(frame) + kEndCapBand * CountedBudget();
   }
   return (1 + kCapBand) * SecondBudget(second) - SpentIn(second);
 }
@@ -392,14 +388,24 @@ double RateController::EndGuardIndex(double index) const {
   SecondRest rest;
   rest.frames = left;
   rest.intras = IntrasDueBefore(end_frame_);
-  const double per_frame = target_bps_ / sample_rate_hz_;
+  const double zero = MeanLandingBits(total_frames_);
+  const double band = kEndBand * CountedBudget();
+  return IndexWithin(rest, index, zero - band, zero + band);
+}
+
+double RateController::MeanLandingBits(int64_t frame) const {
   // The bucket counts from the first second on (it is emptied there): the
   // mean lands on the target if the rest spends its frames' share less the
   // bucket.
-  const double zero = per_frame * static_cast<double>(left) - bucket_bits_;
-  const double band =
-      kEndBand * per_frame * static_cast<double>(end_frame_ - first_counted);
-  return IndexWithin(rest, index, zero - band, zero + band);
+  return target_bps_ / sample_rate_hz_ *
+             static_cast<double>(end_frame_ - frame) -
+         bucket_bits_;
+}
+
+double RateController::CountedBudget() const {
+  return target_bps_ / sample_rate_hz_ *
+         static_cast<double>(end_frame_ -
+                             FirstFrameOfSecond(1, sample_rate_hz_));
 }
 
 double RateController::RescueIndex(double index) const {

@@ -161,8 +161,10 @@ class RateController {
   // could fill the part's budget and the part's last frames went at the
   // coarsest step: the Bandai Namco respond clip cut to its last 2.1 s at
   // 3000 / 6000 / 12000 bit/s ended 8.0 / 8.9 / 5.3 % under (now 4.7 / 2.9
-  // / 1.8 %). Reasoned for one packet per frame (low delay): block mode
-  // keeps its index across blocks, and with this its means got worse.
+  // / 1.8 %). The guards are reasoned for one packet per frame (low
+  // delay): block mode picks each block's index by trials (the guards only
+  // move the loop's index it starts from in the first second), and told
+  // the end, its bucket drains into the frames left (drain_to_end).
   void SetEndFrame(int64_t end_frame);
   static constexpr double kEndBand = 0.03;
   // The cap of a last, partial second: the mean after the first second at
@@ -286,6 +288,11 @@ class RateController {
   // Within drain_s of a known end: the same for the rest of the stream and
   // its mean after the first second, within kEndBand of the target.
   double EndGuardIndex(double index) const;
+  // With a known end: the bits from `frame` (the next packet's) to the end
+  // that land the mean after the first second on the target, and the
+  // target's bits over that whole part.
+  double MeanLandingBits(int64_t frame) const;
+  double CountedBudget() const;
   // `index` (already within the speed limit) unless even moving at the
   // limit from here the second would end beyond the rescue band: then the
   // index that ends it on that edge, however far (in a last, partial

@@ -284,12 +284,8 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   const bool skip = !intra && !FitPacketToCap(frame);
   for (int g = 0; g < kNumJointGroups; ++g) {
     if (!groups_[g]) continue;
-    if (skip) {
-      groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
-      continue;
-    }
-    if (!intra && group_rate_[g] && config_.group_target_bps[g] > 0 &&
-        !FitGroupToCap(g, frame)) {
+    if (skip || (!intra && group_rate_[g] && config_.group_target_bps[g] > 0 &&
+                 !FitGroupToCap(g, frame))) {
       groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
       continue;
     }

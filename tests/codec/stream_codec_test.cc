@@ -501,6 +501,17 @@ void ExpectGroupOnTarget(const Encoded& e, const motion::Clip& clip,
   }
 }
 
+// `group` alone, in low-delay mode at its own target, the length known.
+EncoderConfig GroupAloneConfig(const motion::Clip& clip,
+                               motion::JointGroup group, double target) {
+  EncoderConfig c;
+  c.mode = CodecMode::kLowDelay;
+  c.group_target_bps[static_cast<int>(group)] = target;
+  c.groups = GroupBit(group);
+  c.total_frames = clip.num_frames();
+  return c;
+}
+
 // A hand that barely moves spends next to nothing on predicted frames at
 // any quantizer: its intra packets are most of its bits, so a target above
 // what they take at the finest quantizer is reported. The low-delay bit
@@ -540,12 +551,7 @@ TEST(StreamCodecTest, AStillGroupLandsOnATargetWithinItsReach) {
   const motion::JointGroup hand = motion::JointGroup::kLeftHand;
   for (double target : {150.0, 200.0}) {
     SCOPED_TRACE(target);
-    EncoderConfig c;
-    c.mode = CodecMode::kLowDelay;
-    c.group_target_bps[static_cast<int>(hand)] = target;
-    c.groups = GroupBit(hand);
-    c.total_frames = clip.num_frames();
-    const Encoded e = Encode(clip, c);
+    const Encoded e = Encode(clip, GroupAloneConfig(clip, hand, target));
     EXPECT_TRUE(e.warning.empty()) << e.warning;
     ExpectGroupOnTarget(e, clip, hand, target);
   }
@@ -594,12 +600,7 @@ TEST(StreamCodecTest, TargetOutOfReachIsReportedForAClipUnderTwoSeconds) {
 TEST(StreamCodecTest, TargetAboveAGroupsReachIsReportedOnAShortClip) {
   const motion::Clip clip = StillHandClip(2);
   const motion::JointGroup hand = motion::JointGroup::kLeftHand;
-  EncoderConfig c;
-  c.mode = CodecMode::kLowDelay;
-  c.group_target_bps[static_cast<int>(hand)] = 2000;
-  c.groups = GroupBit(hand);
-  c.total_frames = clip.num_frames();
-  const Encoded e = Encode(clip, c);
+  const Encoded e = Encode(clip, GroupAloneConfig(clip, hand, 2000));
   EXPECT_THAT(e.warning,
               HasSubstr("target 2000 bit/s is above what group left_hand "
                         "needs at the finest quantizer"));
@@ -648,12 +649,7 @@ TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
 TEST(StreamCodecTest, AGroupTargetIsCappedLikeTheStreams) {
   const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
   const motion::JointGroup leg = motion::JointGroup::kRightLeg;
-  EncoderConfig c;
-  c.mode = CodecMode::kLowDelay;
-  c.group_target_bps[static_cast<int>(leg)] = 500;
-  c.groups = GroupBit(leg);
-  c.total_frames = clip.num_frames();
-  const Encoded e = Encode(clip, c);
+  const Encoded e = Encode(clip, GroupAloneConfig(clip, leg, 500));
   EXPECT_TRUE(e.warning.empty()) << e.warning;
   ExpectGroupOnTarget(e, clip, leg, 500);
   EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
