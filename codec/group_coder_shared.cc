@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <numbers>
+#include <utility>
 
 #include "motion/angle.h"
 #include "motion/kinematics.h"
@@ -54,7 +55,7 @@ double ChannelHistory::Predict(bool rotation) const {
     if (cost[b] < cost[best]) best = b;
   }
   double velocity = rotation ? motion::WrappedDifference(r1, r2) : r1 - r2;
-  if (last_magnitude == 0) velocity *= kZeroLevelVelocityDamping;
+  if (quiet) velocity *= kZeroLevelVelocityDamping;
   const double p = r1 + kBetas[best] * velocity;
   return rotation ? motion::WrapAngle(p) : p;
 }
@@ -312,6 +313,7 @@ const GroupModels& InitialModels() {
   static const GroupModels initial = [] {
     GroupModels m;
     ApplyPriors(m.rotation, 0);
+    for (IntegerContext& c : m.component) ApplyPriors(c, 0);
     ApplyPriors(m.translation, 1);
     for (int k = 0; k < kCoefficientContexts; ++k) {
       ApplyPriors(m.coefficients[k], 2 + k);
@@ -355,6 +357,92 @@ GroupLayout::GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
                              ? 0.0
                              : skeleton.joint(info.joint)
                                    .offset[motion::ChannelAxis(info.type)]);
+  }
+  joint_of.assign(channels.size(), -1);
+  for (int i = 0; i + 2 < size(); ++i) {
+    const int joint = skeleton.channel(channels[i]).joint;
+    bool whole = true;
+    for (int j = i; j < i + 3; ++j) {
+      whole =
+          whole && rotation[j] && skeleton.channel(channels[j]).joint == joint;
+    }
+    if (!whole) continue;
+    for (int j = i; j < i + 3; ++j)
+      joint_of[j] = static_cast<int>(joints.size());
+    joints.push_back(i);
+    i += 2;
+  }
+}
+
+void JointBasis::Add(const double* e) {
+  Rotate(e);
+  Order();
+}
+
+void JointBasis::Rotate(const double* e) {
+  double y[3];
+  for (int c = 0; c < 3; ++c) {
+    y[c] = v_[c] * e[0] + v_[3 + c] * e[1] + v_[6 + c] * e[2];
+  }
+  constexpr double d = kJointCovarianceDecay;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = r; c < 3; ++c) {
+      a_[3 * r + c] = d * a_[3 * r + c] + y[r] * y[c];
+      a_[3 * c + r] = a_[3 * r + c];
+    }
+  }
+  if (y[0] == 0 && y[1] == 0 && y[2] == 0) return;
+  // One Jacobi rotation (Numerical Recipes'), at the off-diagonal entry of
+  // largest magnitude (the first of equals in the order (0, 1), (0, 2),
+  // (1, 2)): A' = J^T A J, V' = V J, J the rotation in the (p, q) plane
+  // that zeroes A'pq.
+  int p = 0, q = 1;
+  if (std::abs(a_[2]) > std::abs(a_[3 * p + q])) p = 0, q = 2;
+  if (std::abs(a_[5]) > std::abs(a_[3 * p + q])) p = 1, q = 2;
+  {
+    const double apq = a_[3 * p + q];
+    // Components p and q nearly uncorrelated already: the rotation would
+    // change little.
+    if (!(apq * apq >
+          kMinCorrelationSquared * (a_[3 * p + p] * a_[3 * q + q]))) {
+      return;
+    }
+    const double theta = (a_[3 * q + q] - a_[3 * p + p]) / (2 * apq);
+    const double magnitude = std::abs(theta);
+    double t = magnitude > 1e150
+                   ? 1 / (2 * magnitude)
+                   : 1 / (magnitude + std::sqrt(magnitude * magnitude + 1));
+    if (theta < 0) t = -t;
+    const double c = 1 / std::sqrt(t * t + 1);
+    const double s = t * c;
+    for (int k = 0; k < 3; ++k) {
+      const double akp = a_[3 * k + p], akq = a_[3 * k + q];
+      a_[3 * k + p] = c * akp - s * akq;
+      a_[3 * k + q] = s * akp + c * akq;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const double apk = a_[3 * p + k], aqk = a_[3 * q + k];
+      a_[3 * p + k] = c * apk - s * aqk;
+      a_[3 * q + k] = s * apk + c * aqk;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const double vkp = v_[3 * k + p], vkq = v_[3 * k + q];
+      v_[3 * k + p] = c * vkp - s * vkq;
+      v_[3 * k + q] = s * vkp + c * vkq;
+    }
+  }
+}
+
+void JointBasis::Order() {
+  // Columns by A's diagonal, largest first; equal ones keep their order.
+  std::array<int, 3> order = {0, 1, 2};
+  for (int i = 1; i < 3; ++i) {
+    for (int j = i; j > 0 && a_[4 * order[j]] > a_[4 * order[j - 1]]; --j) {
+      std::swap(order[j], order[j - 1]);
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    for (int r = 0; r < 3; ++r) basis_[3 * r + k] = v_[3 * r + order[k]];
   }
 }
 

@@ -63,9 +63,13 @@ struct ChannelHistory {
   double r2 = 0;   // the one before
   int frames = 0;  // reconstructions since the last intra frame, up to 2
   std::array<double, kBetas.size()> cost{};
-  // |k| of the last coded level (an intra value's or a residual's);
-  // Predict damps the velocity after a 0.
+  // |k| of the last coded level (an intra value's or a residual's, in a
+  // joint's components: see JointBasis), for the selectors.
   uint32_t last_magnitude = 0;
+  // Whether the last reconstruction added nothing to the prediction (an
+  // intra level or a reconstructed residual of 0): Predict then damps the
+  // velocity.
+  bool quiet = true;
   // Block mode: |level| of each coefficient of the previous block, and its
   // count of significant coefficients.
   std::vector<uint32_t> previous_block;
@@ -81,6 +85,76 @@ struct ChannelHistory {
   void Commit(double recon, bool rotation);
   void Reset() { *this = ChannelHistory(); }
 };
+
+// Low-delay mode: the three rotation channels of a joint are quantized as
+// components along the eigenvectors of the decayed covariance of their
+// past reconstructed residuals (a backward-adaptive Karhunen-Loeve
+// transform; the decoder keeps the same covariance). A joint's Euler angles
+// move together when it turns about an axis that is not one of its channel
+// axes, so their residuals are correlated; quantized along the principal
+// axes, one or two components carry most of the motion. The basis is
+// orthonormal, so the squared error and the step keep their meaning.
+// Components are coded in contexts of their own, by rank (GroupModels::
+// component). Measured with codec_rd --quick, low-delay / P at 45 dB (30
+// Hz / native): 1.219 / 1.215 channel by channel; with the basis and the
+// rotation residuals' context, decay 0.8 / 0.9 / 0.95 / 0.98: 1.191 /
+// 1.178, 1.192 / 1.179, 1.196 / 1.184, 1.200 / 1.185; at 0.9 with the
+// components' own contexts 1.182 / 1.164 (low-delay-cq / P 1.029 / 0.993
+// -> 1.005 / 0.953). A dead zone of 0.08 or 0.22 for the components
+// instead of the channels' 0.15: 1.183 / 1.155 and 1.206 / 1.184.
+inline constexpr double kJointCovarianceDecay = 0.9;
+
+// The covariance of one joint's reconstructed residuals, tracked in a
+// basis that follows its eigenvectors: the state is an orthonormal V and
+// the covariance in it, A = V^T C V; each residual e updates A by y y^T,
+// y = V^T e, and one Jacobi rotation at A's largest off-diagonal entry
+// turns V and A towards A's diagonal, unless the two components it
+// couples are nearly uncorrelated already (apq^2 <= kMinCorrelationSquared
+// app aqq). Computing the eigenvectors anew each frame (8 Jacobi sweeps)
+// took the low-delay decoder of the bundled clip at 16 kbit/s from 24.6 to
+// 8.6 M channel-samples/s (15.2 with one sweep); tracked, rotating every
+// frame, 15.2, and rotating only above a correlation of 0.1, 17.1 (the
+// decoder without joints: 21 to 29 on this VM, which varies that much);
+// codec_rd --quick low-delay / P at 45 dB, 30 Hz / native: recomputed
+// 1.182 / 1.164, tracked 1.185 / 1.165, above a correlation of 0.05 /
+// 0.1 / 0.2: 1.183 / 1.161, 1.186 / 1.163, 1.186 / 1.164. Deterministic:
+// + - * / and sqrt only (IEEE-exact, compiled without contraction), the
+// same on every platform.
+class JointBasis {
+ public:
+  static constexpr double kMinCorrelationSquared = 0.01;
+
+  // Back to no history: V = I, A = 0.
+  void Reset() { *this = JointBasis(); }
+  // A = kJointCovarianceDecay * A + y y^T for the residual e[0..2] (y = V^T
+  // e), then the rotation (none if y is 0).
+  void Add(const double* e);
+  // The basis for the next frame: V's columns (v[3 * row + k]) ordered by
+  // A's diagonal, largest first (ties keep their order).
+  const std::array<double, 9>& Basis() const { return basis_; }
+
+ private:
+  void Rotate(const double* e);
+  void Order();  // basis_ from v_ and a_
+
+  std::array<double, 9> v_ = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // v_[3 * r + c]
+  std::array<double, 9> a_{};                              // a_[3 * r + c]
+  std::array<double, 9> basis_ = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+};
+
+// z = V^T u (channel values to components) and u = V z.
+inline void ToComponents(const std::array<double, 9>& v, const double* u,
+                         double* z) {
+  for (int k = 0; k < 3; ++k) {
+    z[k] = v[k] * u[0] + v[3 + k] * u[1] + v[6 + k] * u[2];
+  }
+}
+inline void FromComponents(const std::array<double, 9>& v, const double* z,
+                           double* u) {
+  for (int r = 0; r < 3; ++r) {
+    u[r] = v[3 * r] * z[0] + v[3 * r + 1] * z[1] + v[3 * r + 2] * z[2];
+  }
+}
 
 // Block mode: orthonormal DST-I of length m (self-inverse):
 // out[k] = sqrt(2 / (m + 1)) sum_n in[n] sin(pi (k + 1) (n + 1) / (m + 1)).
@@ -140,6 +214,8 @@ int CoefficientContext(int k);
 // The adaptive models of one group. Reset at every intra frame.
 struct GroupModels {
   IntegerContext rotation;  // low-delay residuals / block coefficients
+  // Low delay: the components of joints (JointBasis), by rank.
+  std::array<IntegerContext, 3> component;
   IntegerContext translation;
   IntegerContext intra;         // intra values
   WideIntegerContext lossless;  // lossless differences
@@ -199,6 +275,11 @@ struct GroupLayout {
   // rotation.
   std::vector<double> intra_base;
   double units_per_degree = 1;  // translation step scale
+  // Low delay: the first index (into `channels`) of each joint whose three
+  // rotation channels are consecutive here (JointBasis), ascending.
+  std::vector<int> joints;
+  // Per channel: the index into `joints` of its joint, or -1.
+  std::vector<int> joint_of;
 
   GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
               double translation_units_per_degree);
@@ -209,6 +290,15 @@ struct GroupLayout {
                        : StepForIndex(index) * units_per_degree;
   }
 };
+
+// The context of low-delay residual i of `layout`: a joint's component's by
+// its rank, else ResidualContext.
+inline IntegerContext& ResidualContext(GroupModels& m,
+                                       const GroupLayout& layout, int i) {
+  const int j = layout.joint_of[i];
+  if (j < 0) return ResidualContext(m, layout.rotation[i]);
+  return m.component[i - layout.joints[j]];
+}
 
 // Block mode: the step of keyframe residuals and of DST coefficient k
 // relative to the channel step.

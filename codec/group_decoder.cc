@@ -60,7 +60,9 @@ GroupDecoder::GroupDecoder(const StreamHeader& header, motion::JointGroup group)
       mode_(header.mode),
       history_(layout_.size()),
       lossless_prev_(layout_.size(), FloatToOrdered(0.0f)),
-      levels_(layout_.size(), 0) {}
+      levels_(layout_.size(), 0),
+      residuals_(layout_.size(), 0.0),
+      joints_(layout_.joints.size()) {}
 
 absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
                                        bool intra, double* recon) {
@@ -92,9 +94,8 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     }
     uint32_t previous = 0;
     for (int i = 0; i < n; ++i) {
-      IntegerContext& ctx = intra
-                                ? IntraContext(models_, layout_.rotation[i])
-                                : ResidualContext(models_, layout_.rotation[i]);
+      IntegerContext& ctx = intra ? IntraContext(models_, layout_.rotation[i])
+                                  : ResidualContext(models_, layout_, i);
       const int selector =
           intra ? IntegerMagnitudeBucket(previous)
                 : ResidualSelector(history_[i].last_magnitude, previous);
@@ -108,13 +109,29 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
       return Desynchronize(s);
     }
   }
+  const int step_index = payload.empty() ? 0 : coded_step_;
+  for (int i = 0; i < n; ++i) {
+    if (intra || layout_.joint_of[i] < 0) {
+      residuals_[i] = levels_[i] * layout_.Step(i, step_index);
+    }
+  }
+  if (!intra) {
+    const double step = StepForIndex(step_index);
+    for (size_t j = 0; j < layout_.joints.size(); ++j) {
+      const int i = layout_.joints[j];
+      const double z[3] = {levels_[i] * step, levels_[i + 1] * step,
+                           levels_[i + 2] * step};
+      FromComponents(joints_[j].Basis(), z, &residuals_[i]);
+    }
+  } else {
+    for (JointBasis& b : joints_) b.Reset();
+  }
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
-    const double step = layout_.Step(i, payload.empty() ? 0 : coded_step_);
     const double base =
         intra ? layout_.intra_base[i] : history_[i].Predict(rot);
-    double r = base + levels_[i] * step;
+    double r = base + residuals_[i];
     if (rot) r = motion::WrapAngle(r);
     if (!std::isfinite(r)) {
       return Desynchronize(absl::DataLossError("decoded value is not finite"));
@@ -122,6 +139,12 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
     recon[c] = r;
     history_[i].Commit(r, rot);
     history_[i].last_magnitude = LevelMagnitude(levels_[i]);
+    history_[i].quiet = residuals_[i] == 0;
+  }
+  if (!intra) {
+    for (size_t j = 0; j < layout_.joints.size(); ++j) {
+      joints_[j].Add(&residuals_[layout_.joints[j]]);
+    }
   }
   return absl::OkStatus();
 }

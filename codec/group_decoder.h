@@ -57,6 +57,10 @@ class GroupDecoder {
   DstBasis basis_;
   std::vector<double> scratch_, dequantized_;
   std::vector<int64_t> levels_;
+  // Low delay: reconstructed residuals (intra: values from the base), and
+  // per joint of layout_.joints its covariance (JointBasis).
+  std::vector<double> residuals_;
+  std::vector<JointBasis> joints_;
 };
 
 }  // namespace mocast::codec

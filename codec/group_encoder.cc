@@ -92,6 +92,7 @@ void EncodeStep(RangeEncoder& enc, GroupModels& models, bool intra,
 // encoding time at 16 kbit/s on the bundled clip).
 struct SkipTrialState {
   std::optional<IntegerContext> rotation;
+  std::optional<std::array<IntegerContext, 3>> component;
   std::optional<IntegerContext> translation;
   std::optional<IntegerContext> step_delta;
   AdaptiveBit step_changed;
@@ -110,7 +111,11 @@ GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
       last_original_(layout_.size(), 0.0),
       lossless_prev_(layout_.size(), FloatToOrdered(0.0f)),
       predictions_(layout_.size(), 0.0),
-      levels_(layout_.size(), 0) {}
+      targets_(layout_.size(), 0.0),
+      residuals_(layout_.size(), 0.0),
+      levels_(layout_.size(), 0),
+      joints_(layout_.joints.size()),
+      bases_(layout_.joints.size()) {}
 
 void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
                                double* recon, std::string* payload) {
@@ -146,14 +151,29 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
       const double p = predictions_[i] = history_[i].Predict(rot);
       const double d =
           rot ? motion::WrappedDifference(frame[c], p) : frame[c] - p;
-      levels_[i] =
-          skip ? 0 : Quantize(d + kFeedback * feedback_[i], step, kDeadZone);
+      targets_[i] = d + kFeedback * feedback_[i];
+      if (layout_.joint_of[i] >= 0) continue;  // below, by joints
+      levels_[i] = skip ? 0 : Quantize(targets_[i], step, kDeadZone);
       any |= levels_[i] != 0;
+    }
+  }
+  if (!intra) {
+    const double step = StepForIndex(step_index);
+    for (size_t j = 0; j < layout_.joints.size(); ++j) {
+      const int i = layout_.joints[j];
+      bases_[j] = joints_[j].Basis();
+      double z[3];
+      ToComponents(bases_[j], &targets_[i], z);
+      for (int k = 0; k < 3; ++k) {
+        levels_[i + k] = skip ? 0 : Quantize(z[k], step, kDeadZone);
+        any |= levels_[i + k] != 0;
+      }
     }
   }
   if (intra) {
     models_.Reset();
     for (ChannelHistory& h : history_) h.Reset();
+    for (JointBasis& b : joints_) b.Reset();
   }
   bytes_.clear();
   int64_t level_sum = 0;
@@ -166,6 +186,7 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
   if (trial) {
     saved.emplace();
     if (layout_.rotations > 0) saved->rotation = models_.rotation;
+    if (!layout_.joints.empty()) saved->component = models_.component;
     if (layout_.rotations < n) saved->translation = models_.translation;
     if (step_index != coded_step_) saved->step_delta = models_.step_delta;
     saved->step_changed = models_.step_changed;
@@ -176,9 +197,8 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     EncodeStep(enc, models_, intra, step_index, &coded_step_);
     uint32_t previous = 0;
     for (int i = 0; i < n; ++i) {
-      IntegerContext& ctx = intra
-                                ? IntraContext(models_, layout_.rotation[i])
-                                : ResidualContext(models_, layout_.rotation[i]);
+      IntegerContext& ctx = intra ? IntraContext(models_, layout_.rotation[i])
+                                  : ResidualContext(models_, layout_, i);
       const int selector =
           intra ? IntegerMagnitudeBucket(previous)
                 : ResidualSelector(history_[i].last_magnitude, previous);
@@ -189,9 +209,10 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
   }
   if (trial) {
     // Distortion saved by coding, in squared steps, against the bits.
+    Dequantize(step_index);
     double saved_d = 0;
     for (int i = 0; i < n; ++i) {
-      if (levels_[i] == 0) continue;
+      if (residuals_[i] == 0) continue;
       const int c = layout_.channels[i];
       const bool rot = layout_.rotation[i];
       const double step = layout_.Step(i, step_index);
@@ -199,12 +220,13 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
           (rot ? motion::WrappedDifference(frame[c], predictions_[i])
                : frame[c] - predictions_[i]) /
           step;
-      const double e = levels_[i] - d;
+      const double e = residuals_[i] / step - d;
       saved_d += d * d - e * e;
     }
     const double bits = 8.0 * bytes_.size() + 4.0;
     if (saved_d < kSkipLambda * bits) {
       if (saved->rotation) models_.rotation = *saved->rotation;
+      if (saved->component) models_.component = *saved->component;
       if (saved->translation) models_.translation = *saved->translation;
       if (saved->step_delta) models_.step_delta = *saved->step_delta;
       models_.step_changed = saved->step_changed;
@@ -215,17 +237,45 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     }
   }
   payload->assign(bytes_.begin(), bytes_.end());
+  if (intra) {
+    for (int i = 0; i < n; ++i) {
+      residuals_[i] = levels_[i] * layout_.Step(i, coded_step_);
+    }
+  } else {
+    Dequantize(any ? coded_step_ : 0);
+  }
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
-    const double step = layout_.Step(i, any ? coded_step_ : 0);
     const double base = intra ? layout_.intra_base[i] : predictions_[i];
-    double r = base + levels_[i] * step;
+    double r = base + residuals_[i];
     if (rot) r = motion::WrapAngle(r);
     recon[c] = r;
     feedback_[i] = rot ? motion::WrappedDifference(r, frame[c]) : r - frame[c];
     history_[i].Commit(r, rot);
     history_[i].last_magnitude = LevelMagnitude(levels_[i]);
+    history_[i].quiet = residuals_[i] == 0;
+  }
+  if (!intra) {
+    for (size_t j = 0; j < layout_.joints.size(); ++j) {
+      joints_[j].Add(&residuals_[layout_.joints[j]]);
+    }
+  }
+}
+
+void GroupEncoder::Dequantize(int step_index) {
+  const int n = layout_.size();
+  for (int i = 0; i < n; ++i) {
+    if (layout_.joint_of[i] < 0) {
+      residuals_[i] = levels_[i] * layout_.Step(i, step_index);
+    }
+  }
+  const double step = StepForIndex(step_index);
+  for (size_t j = 0; j < layout_.joints.size(); ++j) {
+    const int i = layout_.joints[j];
+    const double z[3] = {levels_[i] * step, levels_[i + 1] * step,
+                         levels_[i + 2] * step};
+    FromComponents(bases_[j], z, &residuals_[i]);
   }
 }
 

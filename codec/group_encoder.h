@@ -19,6 +19,7 @@
 #ifndef MOCAST_CODEC_GROUP_ENCODER_H_
 #define MOCAST_CODEC_GROUP_ENCODER_H_
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -66,6 +67,9 @@ class GroupEncoder {
                  double* recon, std::string* payload);
   void EncodeLossless(const double* frame, bool intra, double* recon,
                       std::string* payload);
+  // Low delay, a predicted frame: residuals_ from levels_ at `step_index`
+  // (joints through this frame's bases_).
+  void Dequantize(int step_index);
 
   GroupLayout layout_;
   double sample_rate_hz_;
@@ -96,9 +100,18 @@ class GroupEncoder {
   // Null when not prepared; shared, read-only, with trial copies.
   std::shared_ptr<const PreparedBlock> prepared_;
   std::vector<double> scratch_;
-  std::vector<double> trim_;         // block: |coefficient| / step of a channel
-  std::vector<double> predictions_;  // low delay: this frame's predictions
+  std::vector<double> trim_;  // block: |coefficient| / step of a channel
+  // Low delay, this frame: predictions, quantizer inputs (the residual plus
+  // the noise feedback), reconstructed residuals (intra: values from the
+  // base), levels (joints: of their components).
+  std::vector<double> predictions_;
+  std::vector<double> targets_;
+  std::vector<double> residuals_;
   std::vector<int64_t> levels_;
+  // Low delay: per joint of layout_.joints, its covariance and this frame's
+  // basis.
+  std::vector<JointBasis> joints_;
+  std::vector<std::array<double, 9>> bases_;
 };
 
 }  // namespace mocast::codec

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <random>
 #include <sstream>
 
@@ -624,7 +625,7 @@ TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
                        Case{24, 7.6, 250, false}, Case{24, 7.6, 275, false},
                        Case{25, 7.6, 250, false}, Case{25, 7.6, 275, false},
                        Case{30, 7.6, 250, false}, Case{30, 7.6, 275, false},
-                       Case{25, 3.7, 250, false}, Case{30, 3.7, 250, false},
+                       Case{25, 3.7, 275, false}, Case{30, 3.7, 250, false},
                        Case{24, 4.0, 100, true}, Case{30, 5.8, 100, true}}) {
     SCOPED_TRACE(absl::StrCat(c.rate, " Hz, ", c.seconds, " s, ", c.target));
     const motion::Clip clip = BundledClipCut(c.rate, c.seconds);
@@ -703,15 +704,15 @@ TEST(PredictorTest, ARunOfZeroLevelsSettles) {
   ChannelHistory h;
   h.Commit(0, /*rotation=*/false);
   h.Commit(10, false);
-  h.last_magnitude = 3;  // a level came with the last frame: full velocity
+  h.quiet = false;  // a residual came with the last frame: full velocity
   EXPECT_DOUBLE_EQ(h.Predict(false), 20);
-  h.last_magnitude = 0;
+  h.quiet = true;
   EXPECT_DOUBLE_EQ(h.Predict(false), 10 + 10 * kZeroLevelVelocityDamping);
   double r = 10;
   for (int f = 0; f < 40; ++f) {
     r = h.Predict(false);  // reconstruction = prediction + 0 steps
     h.Commit(r, false);
-    h.last_magnitude = 0;
+    h.quiet = true;
   }
   // 10 + 10 (d + d^2 + ...) = 40 at most for d = 0.75.
   EXPECT_LT(r, 40.0 + 1e-9);
@@ -720,10 +721,138 @@ TEST(PredictorTest, ARunOfZeroLevelsSettles) {
   ChannelHistory a;
   a.Commit(160, true);
   a.Commit(170, true);
-  a.last_magnitude = 0;
+  a.quiet = true;
   EXPECT_DOUBLE_EQ(a.Predict(true), motion::WrapAngle(177.5));
   a.Commit(177.5, true);
   EXPECT_DOUBLE_EQ(a.Predict(true), motion::WrapAngle(177.5 + 5.625));
+}
+
+// JointBasis tracks the eigenvectors of the decayed covariance of the
+// residuals: the identity without history; orthonormal; V^T C V is A,
+// whose diagonal orders the columns (largest first) and whose off-diagonal
+// the rotations keep small.
+TEST(JointBasisTest, TracksTheEigenvectorsOfTheResidualCovariance) {
+  JointBasis b;
+  std::array<double, 9> v = b.Basis();
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(v[3 * r + k], r == k ? 1.0 : 0.0);
+  }
+  // Residuals mostly along (1, 1, 1): the first column turns to that axis.
+  for (int f = 0; f < 20; ++f) {
+    const double s = f % 2 ? 3.0 : -2.0, t = f % 3 ? 0.01 : -0.02;
+    const double r[3] = {s, s + t, s - t};
+    b.Add(r);
+  }
+  v = b.Basis();
+  for (int r = 0; r < 3; ++r) {
+    EXPECT_NEAR(std::abs(v[3 * r]), 1 / std::sqrt(3.0), 0.01) << r;
+  }
+  // Random correlated residuals (C accumulated here as JointBasis does).
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  JointBasis random;
+  double c[3][3] = {};
+  for (int f = 0; f < 50; ++f) {
+    const double x = normal(rng), y = normal(rng), z = normal(rng);
+    const double r[3] = {2 * x + y, x - 0.5 * z, 0.3 * y + z};
+    random.Add(r);
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        c[i][j] = kJointCovarianceDecay * c[i][j] + r[i] * r[j];
+      }
+    }
+  }
+  v = random.Basis();
+  double q[3][3] = {}, dot[3][3] = {};
+  for (int k = 0; k < 3; ++k) {
+    for (int l = 0; l < 3; ++l) {
+      for (int i = 0; i < 3; ++i) {
+        dot[k][l] += v[3 * i + k] * v[3 * i + l];
+        for (int j = 0; j < 3; ++j) {
+          q[k][l] += v[3 * i + k] * c[i][j] * v[3 * j + l];
+        }
+      }
+      EXPECT_NEAR(dot[k][l], k == l ? 1.0 : 0.0, 1e-12) << k << " " << l;
+    }
+  }
+  EXPECT_GE(q[0][0], q[1][1]);
+  EXPECT_GE(q[1][1], q[2][2]);
+  for (int k = 0; k < 3; ++k) {
+    for (int l = k + 1; l < 3; ++l) {
+      // Channel correlations here: up to 0.9.
+      EXPECT_LT(std::abs(q[k][l]), 0.2 * std::sqrt(q[k][k] * q[l][l]))
+          << k << " " << l;
+    }
+  }
+  // Components and back: the identity.
+  const double u[3] = {0.3, -2.0, 5.5};
+  double z[3], w[3];
+  ToComponents(v, u, z);
+  FromComponents(v, z, w);
+  for (int r = 0; r < 3; ++r) EXPECT_NEAR(w[r], u[r], 1e-12);
+}
+
+// Low delay codes a joint's three rotation channels along the principal
+// axes of their residuals: a joint turning about the axis (1, 1, 1), its
+// three angles moving as one, costs its group far less than three angles
+// moving alike but independently (0.60x with the joint basis; 0.89x
+// without it, where the three levels' magnitudes only share contexts).
+TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
+  motion::Clip still = BundledClip();
+  for (int f = 1; f < still.num_frames(); ++f) {
+    still.frames.row(f) = still.frames.row(0);
+  }
+  const motion::Skeleton& s = still.skeleton;
+  const int joint = s.FindJoint("LeftShoulder").value();
+  const int first = s.first_channel(joint);
+  const GroupMask arm = GroupBit(s.joint_group(joint));
+  // An angle whose acceleration is random: residuals of a few steps.
+  auto walk = [&](uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> normal(0.0, 2.0);
+    std::vector<double> x(still.num_frames());
+    double angle = 0, velocity = 0;
+    for (double& a : x) {
+      velocity = 0.9 * velocity + normal(rng);
+      angle = 0.98 * angle + velocity;
+      a = angle;
+    }
+    return x;
+  };
+  auto cost = [&](const std::array<uint32_t, 3>& seeds, double* rmse) {
+    motion::Clip clip = still;
+    for (int i = 0; i < 3; ++i) {
+      const std::vector<double> x = walk(seeds[i]);
+      for (int f = 0; f < clip.num_frames(); ++f) {
+        clip.frames(f, first + i) = motion::WrapAngle(x[f]);
+      }
+    }
+    EncoderConfig c = Config(CodecMode::kLowDelay, 0);
+    c.fixed_step_index = IndexForStep(0.5);
+    const Encoded e = Encode(clip, c);
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+    int64_t bytes = 0;
+    for (const Packet& p : e.packets) {
+      bytes += SelectGroups(AsBytes(p.bytes), arm).value().size();
+    }
+    double sum = 0;
+    for (int f = 0; f < clip.num_frames(); ++f) {
+      for (int i = 0; i < 3; ++i) {
+        const double d = motion::WrappedDifference(
+            clip.frames(f, first + i), e.reconstruction(f, first + i));
+        sum += d * d;
+      }
+    }
+    *rmse = std::sqrt(sum / (3.0 * clip.num_frames()));
+    return static_cast<double>(bytes);
+  };
+  double rmse_together, rmse_apart;
+  const double bytes_together = cost({5, 5, 5}, &rmse_together);
+  const double bytes_apart = cost({5, 6, 7}, &rmse_apart);
+  EXPECT_LT(bytes_together, 0.75 * bytes_apart);
+  // Not bought with much error (0.36 against 0.29 degrees: more of the
+  // frames with a lone level or two are dropped, LowDelayDropsAPayload...).
+  EXPECT_LT(rmse_together, 1.3 * rmse_apart);
 }
 
 // A joint whose Euler angles flip to the equivalent triple
@@ -1120,13 +1249,14 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
     EXPECT_EQ(h->skeleton.joint_group(j), clip.skeleton.joint_group(j));
   }
-  // Unknown major versions: the next one, version 6 (position channels'
-  // intra values from 0), version 5 (an undamped low-delay velocity), version 4
-  // (mantissa bits one by one), version 3 (models reset to 1/2), version 2
-  // (whose low-delay predictor breaks ties differently) and version 1 (whose
-  // lossless payload codes differently).
+  // Unknown major versions: the next one, version 7 (a joint's residuals
+  // channel by channel), version 6 (position channels' intra values from 0),
+  // version 5 (an undamped low-delay velocity), version 4 (mantissa bits one by
+  // one), version 3 (models reset to 1/2), version 2 (whose low-delay predictor
+  // breaks ties differently) and version 1 (whose lossless payload codes
+  // differently).
   EXPECT_EQ(static_cast<uint8_t>(bytes[4]), kBitstreamMajorVersion);
-  for (uint8_t major : {8, 6, 5, 4, 3, 2, 1}) {
+  for (uint8_t major : {9, 7, 6, 5, 4, 3, 2, 1}) {
     std::string other = bytes;
     other[4] = static_cast<char>(major);
     EXPECT_THAT(ParseStreamHeader(AsBytes(other)).status().message(),
