@@ -446,6 +446,40 @@ void JointBasis::Order() {
   }
 }
 
+std::array<double, 9> KeyAxisBasis(const double* key_offsets, double step) {
+  const double x = key_offsets[0], y = key_offsets[1], z = key_offsets[2];
+  const double norm2 = x * x + y * y + z * z;
+  const double min_norm = kKeyAxisMinSteps * step;
+  if (!(norm2 > min_norm * min_norm)) return {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const double inverse = 1 / std::sqrt(norm2);
+  const double a[3] = {x * inverse, y * inverse, z * inverse};
+  int smallest = 0;
+  for (int r = 1; r < 3; ++r) {
+    if (std::abs(a[r]) < std::abs(a[smallest])) smallest = r;
+  }
+  // b = a x e (e the unit vector of channel `smallest`), normalized.
+  double b[3] = {0, 0, 0};
+  const int r1 = (smallest + 1) % 3, r2 = (smallest + 2) % 3;
+  b[r1] = a[r2];
+  b[r2] = -a[r1];
+  const double b_inverse = 1 / std::sqrt(b[r1] * b[r1] + b[r2] * b[r2]);
+  b[r1] *= b_inverse;
+  b[r2] *= b_inverse;
+  const double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                       a[0] * b[1] - a[1] * b[0]};
+  return {a[0], b[0], c[0], a[1], b[1], c[1], a[2], b[2], c[2]};
+}
+
+void ComponentsToChannels(const std::array<double, 9>& v, int m, double* rows) {
+  for (int k = 0; k < m; ++k) {
+    const double z0 = rows[k], z1 = rows[m + k], z2 = rows[2 * m + k];
+    for (int r = 0; r < 3; ++r) {
+      rows[size_t{1} * r * m + k] =
+          v[3 * r] * z0 + v[3 * r + 1] * z1 + v[3 * r + 2] * z2;
+    }
+  }
+}
+
 void ReconstructBlockChannel(double anchor, double key, bool intra, int frames,
                              const double* coefficients, int m, bool rotation,
                              DstBasis* basis, std::vector<double>* scratch,

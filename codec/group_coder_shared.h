@@ -156,6 +156,25 @@ inline void FromComponents(const std::array<double, 9>& v, const double* z,
   }
 }
 
+// Block mode: a joint's three interiors (the DSTs of the residuals from
+// the lines anchor -> key) are coded as components in an orthonormal basis
+// whose first axis is the joint's decoded key offsets (its net turn over
+// the block: a joint turning about one axis strays from the line along
+// that axis too), unless those are within kKeyAxisMinSteps steps of 0
+// (then the identity). The other two axes complete it: b = the unit
+// vector of a x e, e the channel axis on which |a| is smallest (the first
+// of equals), and c = a x b. Measured with codec_rd --quick, block /
+// min(P, D16) at 45 dB (30 Hz / native): 0.963 / 0.819 channel by channel,
+// 0.928 / 0.785 in this basis (block-cq 0.839 / 0.690 -> 0.806 / 0.665);
+// kKeyAxisMinSteps 0.5 / 1 / 2 / 4: 0.928 / 0.785, 0.927 / 0.785, 0.928 /
+// 0.785, 0.930 / 0.787; contexts of their own for the second and third
+// components' coefficients and counts: 0.926 / 0.785 (not kept).
+inline constexpr double kKeyAxisMinSteps = 2.0;
+std::array<double, 9> KeyAxisBasis(const double* key_offsets, double step);
+// In place: three rows of m components (row j: component j's DST
+// coefficients) to the three channels' (v as above: v[3 * channel + j]).
+void ComponentsToChannels(const std::array<double, 9>& v, int m, double* rows);
+
 // Block mode: orthonormal DST-I of length m (self-inverse):
 // out[k] = sqrt(2 / (m + 1)) sum_n in[n] sin(pi (k + 1) (n + 1) / (m + 1)).
 // `basis` caches the m x m matrices.

@@ -261,22 +261,39 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
       return Desynchronize(s);
     }
   }
+  // The dequantized interiors (a joint's back from its components).
+  const int step_index = payload.empty() ? 0 : coded_step_;
+  dequantized_.assign(static_cast<size_t>(n) * m, 0.0);
   for (int i = 0; i < n; ++i) {
-    const int c = layout_.channels[i];
-    const bool rot = layout_.rotation[i];
-    const double step = layout_.Step(i, payload.empty() ? 0 : coded_step_);
+    const double step = layout_.Step(i, step_index);
     if (Absurd(anchors[i], step) || Absurd(keys[i], step * kKeyStepScale)) {
       return Desynchronize(absl::DataLossError("value out of range"));
     }
+    for (int k = 0; k < lasts[i]; ++k) {
+      dequantized_[static_cast<size_t>(i) * m + k] =
+          coefficients[static_cast<size_t>(i) * m + k] * step *
+          CoefficientStepScale(k, m, sample_rate_hz_);
+    }
+  }
+  const double joint_step = StepForIndex(step_index);
+  for (size_t j = 0; j < layout_.joints.size() && m > 0; ++j) {
+    const int i = layout_.joints[j];
+    double offsets[3];
+    for (int r = 0; r < 3; ++r) {
+      offsets[r] = keys[i + r] * joint_step * kKeyStepScale;
+    }
+    ComponentsToChannels(KeyAxisBasis(offsets, joint_step), m,
+                         dequantized_.data() + static_cast<size_t>(i) * m);
+  }
+  for (int i = 0; i < n; ++i) {
+    const int c = layout_.channels[i];
+    const bool rot = layout_.rotation[i];
+    const double step = layout_.Step(i, step_index);
     const double anchor =
         intra ? layout_.intra_base[i] + anchors[i] * step : history_[i].r1;
     const double key = anchor + keys[i] * step * kKeyStepScale;
-    dequantized_.assign(m, 0.0);
-    for (int k = 0; k < lasts[i]; ++k) {
-      dequantized_[k] = coefficients[static_cast<size_t>(i) * m + k] * step *
-                        CoefficientStepScale(k, m, sample_rate_hz_);
-    }
-    ReconstructBlockChannel(anchor, key, intra, frames, dequantized_.data(), m,
+    ReconstructBlockChannel(anchor, key, intra, frames,
+                            dequantized_.data() + static_cast<size_t>(i) * m, m,
                             rot, &basis_, &scratch_, recon->data() + c,
                             static_cast<int>(recon->cols()));
     if (!recon->col(c).head(frames).allFinite()) {

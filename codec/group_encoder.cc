@@ -417,41 +417,46 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   }
   const PreparedBlock& prepared = *prepared_;
   bool any = intra;
+  // Keys first (a joint's interior is coded in the basis its keys give),
+  // then the interiors: u(k) = DST(interior - origin)(k) + shift DST(1)(k)
+  // - (key - anchor) DST(ramp)(k), by linearity the DST of the residual
+  // from the line anchor -> key.
+  std::vector<double>& shift = shift_;
+  std::vector<double>& key_offset = key_offset_;
+  shift.assign(n, 0.0);
+  key_offset.assign(n, 0.0);
   for (int i = 0; i < n; ++i) {
     const double step = layout_.Step(i, step_index);
-    const double key_step = step * kKeyStepScale;
     Coded& out = coded[i];
     out.coefficients.assign(m, 0);
-    // The anchor's offset from the origin the block was prepared against.
-    double shift = 0;
     if (intra) {
+      // The anchor's offset from the origin the block was prepared against.
       const double base = layout_.intra_base[i];
       out.anchor = Quantize(prepared.origin[i] - base, step, 0.0);
-      shift = prepared.origin[i] - (base + out.anchor * step);
+      shift[i] = prepared.origin[i] - (base + out.anchor * step);
       if (f == 1) continue;
     }
-    // The interior residual from the line anchor -> key is, by linearity,
-    // DST(interior - origin) + shift DST(1) - (key - anchor) DST(ramp).
-    out.key =
-        Quantize(prepared.key_offset[i] + shift, key_step, kBlockDeadZone);
-    const double key_offset = out.key * key_step;
+    out.key = Quantize(prepared.key_offset[i] + shift[i], step * kKeyStepScale,
+                       kBlockDeadZone);
+    key_offset[i] = out.key * step * kKeyStepScale;
     any |= out.key != 0;
-    const double* interior = prepared.interior.data() + size_t{1} * i * m;
-    trim_.resize(m);
-    // |u| / (step CoefficientStepScale(k)), with one division per channel.
+  }
+  trim_.resize(m);
+  interior_.resize(size_t{3} * m);
+  // Quantizes one interior u[0..m) at the channel step `step` into `out`:
+  // levels of |u| / (step CoefficientStepScale(k)), then trailing levels of
+  // +-1 dropped while the weighted squared error they remove (2|u| - 1
+  // squared steps) is worth less than the bits they and the zeros before
+  // them cost (about 3 + 1 per zero).
+  auto quantize_interior = [&](const double* u, double step, Coded& out) {
     const double inverse_step = 1.0 / step;
     for (int k = 0; k < m; ++k) {
-      const double u = interior[k] + shift * prepared.ones[k] -
-                       key_offset * prepared.ramp[k];
-      const double a = std::abs(u) * (prepared.weight[k] * inverse_step);
+      const double a = std::abs(u[k]) * (prepared.weight[k] * inverse_step);
       const int64_t level = QuantizeMagnitude(a, kDeadZone);
-      out.coefficients[k] = u < 0 ? -level : level;
+      out.coefficients[k] = u[k] < 0 ? -level : level;
       trim_[k] = a;
       if (level != 0) out.last = k + 1;
     }
-    // Trailing levels of +-1: dropped while the weighted squared error they
-    // remove (2|u| - 1 squared steps) is worth less than the bits they and
-    // the zeros before them cost (about 3 + 1 per zero).
     while (out.last > 0 && std::abs(out.coefficients[out.last - 1]) == 1) {
       int previous = out.last - 1;
       while (previous > 0 && out.coefficients[previous - 1] == 0) --previous;
@@ -461,6 +466,37 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
       out.last = previous;
     }
     any |= out.last != 0;
+  };
+  auto channel_interior = [&](int i, double* u) {
+    const double* interior = prepared.interior.data() + size_t{1} * i * m;
+    for (int k = 0; k < m; ++k) {
+      u[k] = interior[k] + shift[i] * prepared.ones[k] -
+             key_offset[i] * prepared.ramp[k];
+    }
+  };
+  if (m > 0) {
+    for (int i = 0; i < n; ++i) {
+      if (layout_.joint_of[i] >= 0) continue;
+      channel_interior(i, interior_.data());
+      quantize_interior(interior_.data(), layout_.Step(i, step_index),
+                        coded[i]);
+    }
+    const double step = StepForIndex(step_index);
+    for (size_t j = 0; j < layout_.joints.size(); ++j) {
+      const int i = layout_.joints[j];
+      for (int r = 0; r < 3; ++r) {
+        channel_interior(i + r, interior_.data() + size_t{1} * r * m);
+      }
+      const std::array<double, 9> v = KeyAxisBasis(&key_offset[i], step);
+      component_.resize(m);
+      for (int c = 0; c < 3; ++c) {
+        for (int k = 0; k < m; ++k) {
+          component_[k] = v[c] * interior_[k] + v[3 + c] * interior_[m + k] +
+                          v[6 + c] * interior_[2 * m + k];
+        }
+        quantize_interior(component_.data(), step, coded[i + c]);
+      }
+    }
   }
   prepared_.reset();
 
@@ -499,7 +535,28 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   // A size-only trial: the caller discards this encoder.
   if (recon == nullptr) return;
 
-  std::vector<double> dequantized;
+  // The dequantized interior of every channel (a joint's back from its
+  // components).
+  std::vector<double>& dequantized = dequantized_;
+  dequantized.assign(size_t{1} * n * m, 0.0);
+  for (int i = 0; i < n; ++i) {
+    const double step = layout_.Step(i, any ? coded_step_ : 0);
+    for (int k = 0; k < coded[i].last; ++k) {
+      dequantized[size_t{1} * i * m + k] =
+          coded[i].coefficients[k] * step *
+          CoefficientStepScale(k, m, sample_rate_hz_);
+    }
+  }
+  const double joint_step = StepForIndex(any ? coded_step_ : 0);
+  for (size_t j = 0; j < layout_.joints.size() && m > 0; ++j) {
+    const int i = layout_.joints[j];
+    double offsets[3];
+    for (int r = 0; r < 3; ++r) {
+      offsets[r] = coded[i + r].key * joint_step * kKeyStepScale;
+    }
+    ComponentsToChannels(KeyAxisBasis(offsets, joint_step), m,
+                         dequantized.data() + size_t{1} * i * m);
+  }
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
@@ -508,12 +565,8 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     const double anchor =
         intra ? layout_.intra_base[i] + out.anchor * step : history_[i].r1;
     const double key = anchor + out.key * step * kKeyStepScale;
-    dequantized.assign(m, 0.0);
-    for (int k = 0; k < out.last; ++k) {
-      dequantized[k] = out.coefficients[k] * step *
-                       CoefficientStepScale(k, m, sample_rate_hz_);
-    }
-    ReconstructBlockChannel(anchor, key, intra, f, dequantized.data(), m, rot,
+    const double* coefficients = dequantized.data() + size_t{1} * i * m;
+    ReconstructBlockChannel(anchor, key, intra, f, coefficients, m, rot,
                             basis_.get(), &scratch_, recon->data() + c,
                             static_cast<int>(recon->cols()));
     history_[i].r1 = (*recon)(f - 1, c);

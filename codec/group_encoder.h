@@ -100,7 +100,12 @@ class GroupEncoder {
   // Null when not prepared; shared, read-only, with trial copies.
   std::shared_ptr<const PreparedBlock> prepared_;
   std::vector<double> scratch_;
-  std::vector<double> trim_;  // block: |coefficient| / step of a channel
+  std::vector<double> trim_;       // block: |coefficient| / step of a channel
+  std::vector<double> interior_;   // block: a joint's three interiors
+  std::vector<double> component_;  // block: one of its components
+  // Block, per channel: an intra anchor's offset from the prepared origin,
+  // the dequantized key offset, and the dequantized interior (n x m).
+  std::vector<double> shift_, key_offset_, dequantized_;
   // Low delay, this frame: predictions, quantizer inputs (the residual plus
   // the noise feedback), reconstructed residuals (intra: values from the
   // base), levels (joints: of their components).

@@ -17,7 +17,7 @@ namespace mocast::codec {
 // Bitstream version: a decoder rejects another major version and accepts
 // any minor version of its own major (minor versions only add what old
 // decoders may ignore).
-inline constexpr uint8_t kBitstreamMajorVersion = 8;
+inline constexpr uint8_t kBitstreamMajorVersion = 9;
 inline constexpr uint8_t kBitstreamMinorVersion = 0;
 
 struct StreamHeader {

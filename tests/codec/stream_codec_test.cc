@@ -792,11 +792,13 @@ TEST(JointBasisTest, TracksTheEigenvectorsOfTheResidualCovariance) {
   for (int r = 0; r < 3; ++r) EXPECT_NEAR(w[r], u[r], 1e-12);
 }
 
-// Low delay codes a joint's three rotation channels along the principal
-// axes of their residuals: a joint turning about the axis (1, 1, 1), its
-// three angles moving as one, costs its group far less than three angles
-// moving alike but independently (0.60x with the joint basis; 0.89x
-// without it, where the three levels' magnitudes only share contexts).
+// A joint's three rotation channels are coded along axes of their motion:
+// low delay along the principal axes of their past residuals, block mode
+// along the axis of the block's net turn. A joint turning about the axis
+// (1, 1, 1), its three angles moving as one, costs its group far less than
+// three angles moving alike but independently: low delay 0.60x (0.89x
+// channel by channel, where the three levels' magnitudes only share
+// contexts), block 0.47x (0.87x channel by channel).
 TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
   motion::Clip still = BundledClip();
   for (int f = 1; f < still.num_frames(); ++f) {
@@ -819,7 +821,8 @@ TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
     }
     return x;
   };
-  auto cost = [&](const std::array<uint32_t, 3>& seeds, double* rmse) {
+  auto cost = [&](CodecMode mode, const std::array<uint32_t, 3>& seeds,
+                  double* rmse) {
     motion::Clip clip = still;
     for (int i = 0; i < 3; ++i) {
       const std::vector<double> x = walk(seeds[i]);
@@ -827,7 +830,7 @@ TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
         clip.frames(f, first + i) = motion::WrapAngle(x[f]);
       }
     }
-    EncoderConfig c = Config(CodecMode::kLowDelay, 0);
+    EncoderConfig c = Config(mode, 0);
     c.fixed_step_index = IndexForStep(0.5);
     const Encoded e = Encode(clip, c);
     EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
@@ -846,13 +849,17 @@ TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
     *rmse = std::sqrt(sum / (3.0 * clip.num_frames()));
     return static_cast<double>(bytes);
   };
-  double rmse_together, rmse_apart;
-  const double bytes_together = cost({5, 5, 5}, &rmse_together);
-  const double bytes_apart = cost({5, 6, 7}, &rmse_apart);
-  EXPECT_LT(bytes_together, 0.75 * bytes_apart);
-  // Not bought with much error (0.36 against 0.29 degrees: more of the
-  // frames with a lone level or two are dropped, LowDelayDropsAPayload...).
-  EXPECT_LT(rmse_together, 1.3 * rmse_apart);
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    SCOPED_TRACE(CodecModeName(mode));
+    double rmse_together, rmse_apart;
+    const double bytes_together = cost(mode, {5, 5, 5}, &rmse_together);
+    const double bytes_apart = cost(mode, {5, 6, 7}, &rmse_apart);
+    EXPECT_LT(bytes_together, 0.75 * bytes_apart);
+    // Not bought with much error (low delay: 0.36 against 0.29 degrees,
+    // more of the frames with a lone level or two are dropped; block 0.063
+    // against 0.105).
+    EXPECT_LT(rmse_together, 1.3 * rmse_apart);
+  }
 }
 
 // A joint whose Euler angles flip to the equivalent triple
@@ -1249,14 +1256,15 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
     EXPECT_EQ(h->skeleton.joint_group(j), clip.skeleton.joint_group(j));
   }
-  // Unknown major versions: the next one, version 7 (a joint's residuals
+  // Unknown major versions: the next one, version 8 (a joint's block
+  // interiors channel by channel), version 7 (its low-delay residuals
   // channel by channel), version 6 (position channels' intra values from 0),
   // version 5 (an undamped low-delay velocity), version 4 (mantissa bits one by
   // one), version 3 (models reset to 1/2), version 2 (whose low-delay predictor
   // breaks ties differently) and version 1 (whose lossless payload codes
   // differently).
   EXPECT_EQ(static_cast<uint8_t>(bytes[4]), kBitstreamMajorVersion);
-  for (uint8_t major : {9, 7, 6, 5, 4, 3, 2, 1}) {
+  for (uint8_t major : {10, 8, 7, 6, 5, 4, 3, 2, 1}) {
     std::string other = bytes;
     other[4] = static_cast<char>(major);
     EXPECT_THAT(ParseStreamHeader(AsBytes(other)).status().message(),
