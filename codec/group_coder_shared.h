@@ -294,8 +294,9 @@ struct GroupLayout {
   // rotation.
   std::vector<double> intra_base;
   double units_per_degree = 1;  // translation step scale
-  // Low delay: the first index (into `channels`) of each joint whose three
-  // rotation channels are consecutive here (JointBasis), ascending.
+  // The first index (into `channels`) of each joint whose three rotation
+  // channels are consecutive here, ascending: coded as components
+  // (low delay: JointBasis; block: KeyAxisBasis).
   std::vector<int> joints;
   // Per channel: the index into `joints` of its joint, or -1.
   std::vector<int> joint_of;

@@ -421,10 +421,8 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   // then the interiors: u(k) = DST(interior - origin)(k) + shift DST(1)(k)
   // - (key - anchor) DST(ramp)(k), by linearity the DST of the residual
   // from the line anchor -> key.
-  std::vector<double>& shift = shift_;
-  std::vector<double>& key_offset = key_offset_;
-  shift.assign(n, 0.0);
-  key_offset.assign(n, 0.0);
+  shift_.assign(n, 0.0);
+  key_offset_.assign(n, 0.0);
   for (int i = 0; i < n; ++i) {
     const double step = layout_.Step(i, step_index);
     Coded& out = coded[i];
@@ -433,12 +431,12 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
       // The anchor's offset from the origin the block was prepared against.
       const double base = layout_.intra_base[i];
       out.anchor = Quantize(prepared.origin[i] - base, step, 0.0);
-      shift[i] = prepared.origin[i] - (base + out.anchor * step);
+      shift_[i] = prepared.origin[i] - (base + out.anchor * step);
       if (f == 1) continue;
     }
-    out.key = Quantize(prepared.key_offset[i] + shift[i], step * kKeyStepScale,
+    out.key = Quantize(prepared.key_offset[i] + shift_[i], step * kKeyStepScale,
                        kBlockDeadZone);
-    key_offset[i] = out.key * step * kKeyStepScale;
+    key_offset_[i] = out.key * step * kKeyStepScale;
     any |= out.key != 0;
   }
   trim_.resize(m);
@@ -470,8 +468,8 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   auto channel_interior = [&](int i, double* u) {
     const double* interior = prepared.interior.data() + size_t{1} * i * m;
     for (int k = 0; k < m; ++k) {
-      u[k] = interior[k] + shift[i] * prepared.ones[k] -
-             key_offset[i] * prepared.ramp[k];
+      u[k] = interior[k] + shift_[i] * prepared.ones[k] -
+             key_offset_[i] * prepared.ramp[k];
     }
   };
   if (m > 0) {
@@ -487,7 +485,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
       for (int r = 0; r < 3; ++r) {
         channel_interior(i + r, interior_.data() + size_t{1} * r * m);
       }
-      const std::array<double, 9> v = KeyAxisBasis(&key_offset[i], step);
+      const std::array<double, 9> v = KeyAxisBasis(&key_offset_[i], step);
       component_.resize(m);
       for (int c = 0; c < 3; ++c) {
         for (int k = 0; k < m; ++k) {
@@ -537,12 +535,11 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
 
   // The dequantized interior of every channel (a joint's back from its
   // components).
-  std::vector<double>& dequantized = dequantized_;
-  dequantized.assign(size_t{1} * n * m, 0.0);
+  dequantized_.assign(size_t{1} * n * m, 0.0);
   for (int i = 0; i < n; ++i) {
     const double step = layout_.Step(i, any ? coded_step_ : 0);
     for (int k = 0; k < coded[i].last; ++k) {
-      dequantized[size_t{1} * i * m + k] =
+      dequantized_[size_t{1} * i * m + k] =
           coded[i].coefficients[k] * step *
           CoefficientStepScale(k, m, sample_rate_hz_);
     }
@@ -555,7 +552,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
       offsets[r] = coded[i + r].key * joint_step * kKeyStepScale;
     }
     ComponentsToChannels(KeyAxisBasis(offsets, joint_step), m,
-                         dequantized.data() + size_t{1} * i * m);
+                         dequantized_.data() + size_t{1} * i * m);
   }
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
@@ -565,7 +562,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     const double anchor =
         intra ? layout_.intra_base[i] + out.anchor * step : history_[i].r1;
     const double key = anchor + out.key * step * kKeyStepScale;
-    const double* coefficients = dequantized.data() + size_t{1} * i * m;
+    const double* coefficients = dequantized_.data() + size_t{1} * i * m;
     ReconstructBlockChannel(anchor, key, intra, f, coefficients, m, rot,
                             basis_.get(), &scratch_, recon->data() + c,
                             static_cast<int>(recon->cols()));
