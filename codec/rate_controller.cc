@@ -567,6 +567,26 @@ void RateController::EndOfStream() {
   for (const ReachWindow& w : windows_) {
     if (w.s >= kLastReachWindowS && w.s < 1.0) JudgeReach(w);
   }
+  // The mean after the first second missed by over 5 % while the last
+  // packets sat at the edge of the range: out of reach, though no window
+  // said so (each window of a short clip can open with an intra packet that
+  // lifts its bits over 95 % of the target: the Bandai Namco guide clip, 2.9
+  // s, at 15 Hz and 24 kbit/s ended 11.4 % under at the finest quantizer
+  // without a report).
+  if (reach_ == Reach::kWithin && frames_after_first_ > 0) {
+    const double mean = static_cast<double>(bits_after_first_) *
+                        sample_rate_hz_ / frames_after_first_;
+    for (const ReachWindow& w : windows_) {
+      if (w.s < kLastReachWindowS) continue;
+      const double mean_index = w.index_s / w.s;
+      if (mean_index <= 4 && mean < 0.95 * target_bps_) {
+        reach_ = Reach::kAboveFinest;
+      }
+      if (mean_index >= kMaxStepIndex - 4 && mean > 1.05 * target_bps_) {
+        reach_ = Reach::kBelowCoarsest;
+      }
+    }
+  }
   // A window at the edge of the range spent over (or under) the target, but
   // the promise was kept after all (the mean after the first second within
   // 5 % of the target, every whole second after the first two within 25 %):

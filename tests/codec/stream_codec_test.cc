@@ -643,6 +643,32 @@ TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
   }
 }
 
+// A target just above what the finest quantizer spends (6 % over its mean
+// after the first second), on clips of 2.6 to 2.9 s at 10 and 15 Hz: every
+// 2 s window opens with an intra packet that lifts its bits over 95 % of the
+// target, so no window says so, yet the mean after the first second ends 11
+// to 13 % under (the bundled clip at 10 Hz cut to 2.9 s: 21288 bit/s for
+// 24262, before the end of the stream judged the mean). Now reported.
+TEST(StreamCodecTest, AMeanUnderTheTargetAtTheFinestQuantizerIsReported) {
+  for (const auto& [rate, seconds] :
+       {std::pair{10.0, 2.6}, std::pair{10.0, 2.9}, std::pair{15.0, 2.6}}) {
+    SCOPED_TRACE(absl::StrCat(rate, " Hz, ", seconds, " s"));
+    const motion::Clip clip = BundledClipCut(rate, seconds);
+    EncoderConfig finest = Config(CodecMode::kLowDelay, 0);
+    finest.fixed_step_index = 0;
+    finest.total_frames = clip.num_frames();
+    const double target =
+        1.06 * MeanAfterFirstSecond(Encode(clip, finest), clip);
+    EncoderConfig config = Config(CodecMode::kLowDelay, target);
+    config.total_frames = clip.num_frames();
+    const Encoded e = Encode(clip, config);
+    EXPECT_LT(MeanAfterFirstSecond(e, clip), 0.95 * target);
+    EXPECT_THAT(e.warning,
+                HasSubstr("is above what this skeleton needs at the finest "
+                          "quantizer"));
+  }
+}
+
 // A group's packets obey a cap of their own, as the stream's do
 // (RateController::CapBits): the bundled cmu-daz_16_36 (1.6 s at 120 Hz)
 // with its right leg alone at 500 bit/s ended 15.2 % over, its last 0.6 s
