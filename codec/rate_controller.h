@@ -246,7 +246,13 @@ class RateController {
   // with its mean 1 % under), and near the coarsest quantizer's reach a 2 s
   // window can spend over 5 % too much while the promise holds (the bundled
   // clip cut to 2.8 to 7.9 s at 24, 25 and 30 Hz and 175 to 275 bit/s: 44
-  // reports with the mean within 5 %).
+  // reports with the mean within 5 %). Conversely, with no report, a mean
+  // after the first second over 5 % off the target while a window of at
+  // least kLastReachWindowS sat at the edge (mean index within 4 units of
+  // it) is out of reach: each window of a short clip can open with an intra
+  // packet that lifts its bits over 95 % of the target (the bundled clip at
+  // 10 Hz cut to 2.9 s, 6 % over the finest quantizer's mean: 12 % under,
+  // and nothing said).
   void EndOfStream();
   static constexpr double kLastReachWindowS = 0.5;
   bool out_of_reach() const { return reach_ != Reach::kWithin; }
