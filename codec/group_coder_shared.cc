@@ -480,6 +480,47 @@ void ComponentsToChannels(const std::array<double, 9>& v, int m, double* rows) {
   }
 }
 
+void LowDelayResiduals(const GroupLayout& layout,
+                       const std::vector<JointBasis>& joints,
+                       const int64_t* levels, int step_index, bool intra,
+                       double* residuals) {
+  for (int i = 0; i < layout.size(); ++i) {
+    if (intra || layout.joint_of[i] < 0) {
+      residuals[i] = levels[i] * layout.Step(i, step_index);
+    }
+  }
+  if (intra) return;
+  const double step = StepForIndex(step_index);
+  for (size_t j = 0; j < layout.joints.size(); ++j) {
+    const int i = layout.joints[j];
+    const double z[3] = {levels[i] * step, levels[i + 1] * step,
+                         levels[i + 2] * step};
+    FromComponents(joints[j].Basis(), z, &residuals[i]);
+  }
+}
+
+std::array<double, 9> JointKeyBasis(const GroupLayout& layout, int j,
+                                    const int64_t* key_levels, int step_index) {
+  const double step = StepForIndex(step_index);
+  const int i = layout.joints[j];
+  double offsets[3];
+  for (int r = 0; r < 3; ++r) {
+    offsets[r] = key_levels[i + r] * step * kKeyStepScale;
+  }
+  return KeyAxisBasis(offsets, step);
+}
+
+void JointInteriorsToChannels(const GroupLayout& layout,
+                              const int64_t* key_levels, int step_index, int m,
+                              double* dequantized) {
+  if (m <= 0) return;
+  for (size_t j = 0; j < layout.joints.size(); ++j) {
+    ComponentsToChannels(
+        JointKeyBasis(layout, static_cast<int>(j), key_levels, step_index), m,
+        dequantized + size_t{1} * layout.joints[j] * m);
+  }
+}
+
 void ReconstructBlockChannel(double anchor, double key, bool intra, int frames,
                              const double* coefficients, int m, bool rotation,
                              DstBasis* basis, std::vector<double>* scratch,

@@ -320,6 +320,24 @@ inline IntegerContext& ResidualContext(GroupModels& m,
   return m.component[i - layout.joints[j]];
 }
 
+// Low delay: the reconstructed residuals of a frame's `levels` at
+// `step_index` (intra: the values from the base), a joint's through its
+// basis in `joints` (indexed as layout.joints).
+void LowDelayResiduals(const GroupLayout& layout,
+                       const std::vector<JointBasis>& joints,
+                       const int64_t* levels, int step_index, bool intra,
+                       double* residuals);
+
+// Block mode: the basis of joint j's interiors from the key levels of the
+// group's channels (KeyAxisBasis of their offsets), and, in place, every
+// joint's dequantized components (rows of m per channel of `dequantized`,
+// n x m) turned into its channels' coefficients.
+std::array<double, 9> JointKeyBasis(const GroupLayout& layout, int j,
+                                    const int64_t* key_levels, int step_index);
+void JointInteriorsToChannels(const GroupLayout& layout,
+                              const int64_t* key_levels, int step_index, int m,
+                              double* dequantized);
+
 // Block mode: the step of keyframe residuals and of DST coefficient k
 // relative to the channel step.
 inline constexpr double kKeyStepScale = 1.0;

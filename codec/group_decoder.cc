@@ -83,6 +83,7 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
   if (intra) {
     models_.Reset();
     for (ChannelHistory& h : history_) h.Reset();
+    for (JointBasis& b : joints_) b.Reset();
     synchronized_ = true;
   }
   std::fill(levels_.begin(), levels_.end(), 0);
@@ -109,23 +110,9 @@ absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
       return Desynchronize(s);
     }
   }
-  const int step_index = payload.empty() ? 0 : coded_step_;
-  for (int i = 0; i < n; ++i) {
-    if (intra || layout_.joint_of[i] < 0) {
-      residuals_[i] = levels_[i] * layout_.Step(i, step_index);
-    }
-  }
-  if (!intra) {
-    const double step = StepForIndex(step_index);
-    for (size_t j = 0; j < layout_.joints.size(); ++j) {
-      const int i = layout_.joints[j];
-      const double z[3] = {levels_[i] * step, levels_[i + 1] * step,
-                           levels_[i + 2] * step};
-      FromComponents(joints_[j].Basis(), z, &residuals_[i]);
-    }
-  } else {
-    for (JointBasis& b : joints_) b.Reset();
-  }
+  LowDelayResiduals(layout_, joints_, levels_.data(),
+                    payload.empty() ? 0 : coded_step_, intra,
+                    residuals_.data());
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
@@ -275,16 +262,8 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
           CoefficientStepScale(k, m, sample_rate_hz_);
     }
   }
-  const double joint_step = StepForIndex(step_index);
-  for (size_t j = 0; j < layout_.joints.size() && m > 0; ++j) {
-    const int i = layout_.joints[j];
-    double offsets[3];
-    for (int r = 0; r < 3; ++r) {
-      offsets[r] = keys[i + r] * joint_step * kKeyStepScale;
-    }
-    ComponentsToChannels(KeyAxisBasis(offsets, joint_step), m,
-                         dequantized_.data() + static_cast<size_t>(i) * m);
-  }
+  JointInteriorsToChannels(layout_, keys.data(), step_index, m,
+                           dequantized_.data());
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];

@@ -114,8 +114,7 @@ GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
       targets_(layout_.size(), 0.0),
       residuals_(layout_.size(), 0.0),
       levels_(layout_.size(), 0),
-      joints_(layout_.joints.size()),
-      bases_(layout_.joints.size()) {}
+      joints_(layout_.joints.size()) {}
 
 void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
                                double* recon, std::string* payload) {
@@ -161,9 +160,8 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     const double step = StepForIndex(step_index);
     for (size_t j = 0; j < layout_.joints.size(); ++j) {
       const int i = layout_.joints[j];
-      bases_[j] = joints_[j].Basis();
       double z[3];
-      ToComponents(bases_[j], &targets_[i], z);
+      ToComponents(joints_[j].Basis(), &targets_[i], z);
       for (int k = 0; k < 3; ++k) {
         levels_[i + k] = skip ? 0 : Quantize(z[k], step, kDeadZone);
         any |= levels_[i + k] != 0;
@@ -209,7 +207,8 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
   }
   if (trial) {
     // Distortion saved by coding, in squared steps, against the bits.
-    Dequantize(step_index);
+    LowDelayResiduals(layout_, joints_, levels_.data(), step_index, intra,
+                      residuals_.data());
     double saved_d = 0;
     for (int i = 0; i < n; ++i) {
       if (residuals_[i] == 0) continue;
@@ -237,13 +236,8 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     }
   }
   payload->assign(bytes_.begin(), bytes_.end());
-  if (intra) {
-    for (int i = 0; i < n; ++i) {
-      residuals_[i] = levels_[i] * layout_.Step(i, coded_step_);
-    }
-  } else {
-    Dequantize(any ? coded_step_ : 0);
-  }
+  LowDelayResiduals(layout_, joints_, levels_.data(), any ? coded_step_ : 0,
+                    intra, residuals_.data());
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
@@ -260,22 +254,6 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     for (size_t j = 0; j < layout_.joints.size(); ++j) {
       joints_[j].Add(&residuals_[layout_.joints[j]]);
     }
-  }
-}
-
-void GroupEncoder::Dequantize(int step_index) {
-  const int n = layout_.size();
-  for (int i = 0; i < n; ++i) {
-    if (layout_.joint_of[i] < 0) {
-      residuals_[i] = levels_[i] * layout_.Step(i, step_index);
-    }
-  }
-  const double step = StepForIndex(step_index);
-  for (size_t j = 0; j < layout_.joints.size(); ++j) {
-    const int i = layout_.joints[j];
-    const double z[3] = {levels_[i] * step, levels_[i + 1] * step,
-                         levels_[i + 2] * step};
-    FromComponents(bases_[j], z, &residuals_[i]);
   }
 }
 
@@ -423,6 +401,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   // from the line anchor -> key.
   shift_.assign(n, 0.0);
   key_offset_.assign(n, 0.0);
+  keys_.assign(n, 0);
   for (int i = 0; i < n; ++i) {
     const double step = layout_.Step(i, step_index);
     Coded& out = coded[i];
@@ -436,6 +415,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     }
     out.key = Quantize(prepared.key_offset[i] + shift_[i], step * kKeyStepScale,
                        kBlockDeadZone);
+    keys_[i] = out.key;
     key_offset_[i] = out.key * step * kKeyStepScale;
     any |= out.key != 0;
   }
@@ -485,7 +465,8 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
       for (int r = 0; r < 3; ++r) {
         channel_interior(i + r, interior_.data() + size_t{1} * r * m);
       }
-      const std::array<double, 9> v = KeyAxisBasis(&key_offset_[i], step);
+      const std::array<double, 9> v =
+          JointKeyBasis(layout_, static_cast<int>(j), keys_.data(), step_index);
       component_.resize(m);
       for (int c = 0; c < 3; ++c) {
         for (int k = 0; k < m; ++k) {
@@ -544,16 +525,8 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
           CoefficientStepScale(k, m, sample_rate_hz_);
     }
   }
-  const double joint_step = StepForIndex(any ? coded_step_ : 0);
-  for (size_t j = 0; j < layout_.joints.size() && m > 0; ++j) {
-    const int i = layout_.joints[j];
-    double offsets[3];
-    for (int r = 0; r < 3; ++r) {
-      offsets[r] = coded[i + r].key * joint_step * kKeyStepScale;
-    }
-    ComponentsToChannels(KeyAxisBasis(offsets, joint_step), m,
-                         dequantized_.data() + size_t{1} * i * m);
-  }
+  JointInteriorsToChannels(layout_, keys_.data(), any ? coded_step_ : 0, m,
+                           dequantized_.data());
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];

@@ -67,9 +67,6 @@ class GroupEncoder {
                  double* recon, std::string* payload);
   void EncodeLossless(const double* frame, bool intra, double* recon,
                       std::string* payload);
-  // Low delay, a predicted frame: residuals_ from levels_ at `step_index`
-  // (joints through this frame's bases_).
-  void Dequantize(int step_index);
 
   GroupLayout layout_;
   double sample_rate_hz_;
@@ -104,8 +101,10 @@ class GroupEncoder {
   std::vector<double> interior_;   // block: a joint's three interiors
   std::vector<double> component_;  // block: one of its components
   // Block, per channel: an intra anchor's offset from the prepared origin,
-  // the dequantized key offset, and the dequantized interior (n x m).
+  // the key level and its dequantized offset, and the dequantized interior
+  // (n x m).
   std::vector<double> shift_, key_offset_, dequantized_;
+  std::vector<int64_t> keys_;
   // Low delay, this frame: predictions, quantizer inputs (the residual plus
   // the noise feedback), reconstructed residuals (intra: values from the
   // base), levels (joints: of their components).
@@ -113,10 +112,9 @@ class GroupEncoder {
   std::vector<double> targets_;
   std::vector<double> residuals_;
   std::vector<int64_t> levels_;
-  // Low delay: per joint of layout_.joints, its covariance and this frame's
+  // Low delay: per joint of layout_.joints, its residuals' covariance and
   // basis.
   std::vector<JointBasis> joints_;
-  std::vector<std::array<double, 9>> bases_;
 };
 
 }  // namespace mocast::codec

@@ -546,18 +546,18 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       w.s += seconds;
       w.bits += static_cast<double>(bits);
       w.index_s += coded_at * seconds;
-      if (w.s >= 1.0) JudgeReach(w);
+      if (w.s >= 1.0) JudgeReach(w, w.bits / w.s);
       if (w.s >= 2.0) w = ReachWindow{};
     }
   }
 }
 
-void RateController::JudgeReach(const ReachWindow& w) {
+void RateController::JudgeReach(const ReachWindow& w, double bps) {
   const double mean_index = w.index_s / w.s;
-  if (mean_index >= kMaxStepIndex - 4 && w.bits > 1.05 * target_bps_ * w.s) {
+  if (mean_index >= kMaxStepIndex - 4 && bps > 1.05 * target_bps_) {
     reach_ = Reach::kBelowCoarsest;
   }
-  if (mean_index <= 4 && w.bits < 0.95 * target_bps_ * w.s) {
+  if (mean_index <= 4 && bps < 0.95 * target_bps_) {
     reach_ = Reach::kAboveFinest;
   }
 }
@@ -565,7 +565,7 @@ void RateController::JudgeReach(const ReachWindow& w) {
 void RateController::EndOfStream() {
   // A window is judged from 1 s on: the last one, if shorter, now.
   for (const ReachWindow& w : windows_) {
-    if (w.s >= kLastReachWindowS && w.s < 1.0) JudgeReach(w);
+    if (w.s >= kLastReachWindowS && w.s < 1.0) JudgeReach(w, w.bits / w.s);
   }
   // The mean after the first second missed by over 5 % while the last
   // packets sat at the edge of the range: out of reach, though no window
@@ -577,14 +577,7 @@ void RateController::EndOfStream() {
     const double mean = static_cast<double>(bits_after_first_) *
                         sample_rate_hz_ / frames_after_first_;
     for (const ReachWindow& w : windows_) {
-      if (w.s < kLastReachWindowS) continue;
-      const double mean_index = w.index_s / w.s;
-      if (mean_index <= 4 && mean < 0.95 * target_bps_) {
-        reach_ = Reach::kAboveFinest;
-      }
-      if (mean_index >= kMaxStepIndex - 4 && mean > 1.05 * target_bps_) {
-        reach_ = Reach::kBelowCoarsest;
-      }
+      if (w.s >= kLastReachWindowS) JudgeReach(w, mean);
     }
   }
   // A window at the edge of the range spent over (or under) the target, but

@@ -354,7 +354,10 @@ class RateController {
     double index_s = 0;
   };
   std::array<ReachWindow, 2> windows_ = {ReachWindow{}, ReachWindow{-1.0}};
-  void JudgeReach(const ReachWindow& w);  // the window so far (w.s > 0)
+  // Out of reach if window w (so far, w.s > 0) sat at the edge of the range
+  // and `bps` (its own rate, or at the end the mean after the first second)
+  // missed the target by over 5 %.
+  void JudgeReach(const ReachWindow& w, double bps);
   Reach reach_ = Reach::kWithin;
 };
 
