@@ -11,7 +11,8 @@
 // outside the group payloads), LENGTH=1 (tell the encoder the clip's length,
 // as mocast encode does: EncoderConfig::total_frames). Each line also gives
 // the worst whole second after the first two against the target and how
-// many are outside +-25 %.
+// many are outside +-25 %. PHASE=1 prints the mean bits of a packet by its
+// place after the last intra packet (0: the intra packet itself).
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -88,6 +89,28 @@ int main(int argc, char** argv) {
         run->rate_warning.c_str());
     if (getenv("SECONDS")) {
       for (double b : run->bits_per_second) std::printf(" %.0f", b);
+      std::printf("\n");
+    }
+    if (getenv("PACKETS")) {
+      for (const bench::CodecRun::PacketRecord& p : run->packets) {
+        std::printf(" %lld%s", static_cast<long long>(p.bytes),
+                    p.intra ? "i" : "");
+      }
+      std::printf("\n");
+    }
+    if (getenv("PHASE")) {
+      std::vector<double> sum, count;
+      size_t since = 0;
+      for (const bench::CodecRun::PacketRecord& p : run->packets) {
+        since = p.intra ? 0 : since + 1;
+        if (sum.size() <= since) sum.resize(since + 1), count.resize(since + 1);
+        sum[since] += 8.0 * p.bytes;
+        count[since] += 1;
+      }
+      std::printf("  bits by packet after intra:");
+      for (size_t k = 0; k < sum.size(); ++k) {
+        std::printf(" %.0f", sum[k] / std::max(count[k], 1.0));
+      }
       std::printf("\n");
     }
     if (getenv("FRAMING")) {

@@ -41,6 +41,9 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
         run.bits_per_second.resize(second + 1, 0.0);
       }
       run.bits_per_second[second] += p.packet.bytes.size() * 8.0;
+      run.packets.push_back({p.packet.first_frame,
+                             static_cast<int64_t>(p.packet.bytes.size()),
+                             p.packet.intra});
       if (absl::StatusOr<codec::PacketView> view =
               codec::ParsePacket(codec::AsBytes(p.packet.bytes));
           view.ok()) {

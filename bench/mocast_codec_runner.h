@@ -28,6 +28,13 @@ struct CodecRun {
   // Packet bits by the second their first frame falls in (the last entry
   // may be a partial second).
   std::vector<double> bits_per_second;
+  // Every packet's first frame, bytes and whether it is intra, in order.
+  struct PacketRecord {
+    int64_t first_frame = 0;
+    int64_t bytes = 0;
+    bool intra = false;
+  };
+  std::vector<PacketRecord> packets;
   // Per group (by JointGroup), after the first second: payload bytes plus
   // a length byte for each non-empty payload, x 8, over the time (what a
   // per-group rate controller counts).
