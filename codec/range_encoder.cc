@@ -16,6 +16,18 @@ void RangeEncoder::Reset(std::vector<uint8_t>* out) {
   shifts_ = 0;
 }
 
+RangeEncoder::RangeEncoder(std::vector<uint8_t>* out, const Snapshot& from) {
+  assert(out->size() >= from.written);
+  out_ = out;
+  start_ = out->size() - from.written;
+  low_ = from.low;
+  range_ = from.range;
+  pending_ff_ = from.pending_ff;
+  cache_ = from.cache;
+  has_cache_ = from.has_cache;
+  shifts_ = from.shifts;
+}
+
 void RangeEncoder::ShiftLow() {
   ++shifts_;
   // A top byte of 0xFF may still receive a carry: hold it back until a byte

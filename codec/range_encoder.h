@@ -33,16 +33,69 @@
 #include <cassert>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "codec/adaptive_bit.h"
 
 namespace mocast::codec {
 
+// The models an encoder updated, each with its state before the update, in
+// order: what UndoModels needs to take a trial encoding back.
+using ModelJournal = std::vector<std::pair<AdaptiveBit*, AdaptiveBit>>;
+
+// Restores the models of the journal's entries past the first `keep` to
+// their recorded states, last first, and drops those entries. With `redo`,
+// each model's state before it is restored is appended there first, for
+// RedoModels.
+inline void UndoModels(ModelJournal& journal, size_t keep = 0,
+                       ModelJournal* redo = nullptr) {
+  while (journal.size() > keep) {
+    auto& [model, state] = journal.back();
+    if (redo != nullptr) redo->emplace_back(model, *model);
+    *model = state;
+    journal.pop_back();
+  }
+}
+
+// Takes the models forward again by the last `count` entries of `redo`
+// (from UndoModels: the earliest undone first) and drops them, recording
+// in `journal` what it changes, so that UndoModels can take them back once
+// more.
+inline void RedoModels(ModelJournal& redo, size_t count,
+                       ModelJournal& journal) {
+  for (; count > 0 && !redo.empty(); --count) {
+    auto& [model, state] = redo.back();
+    journal.emplace_back(model, *model);
+    *model = state;
+    redo.pop_back();
+  }
+}
+
 class RangeEncoder {
  public:
+  // The state of a stream between two calls, with the bytes written by
+  // then: what it takes to code the rest of the stream again differently.
+  struct Snapshot {
+    uint64_t low = 0;
+    uint32_t range = 0;
+    uint64_t pending_ff = 0;
+    uint8_t cache = 0;
+    bool has_cache = false;
+    uint64_t shifts = 0;
+    size_t written = 0;  // bytes_written()
+  };
+
   // Starts a stream that appends to *out.
   explicit RangeEncoder(std::vector<uint8_t>* out) { Reset(out); }
+  // Continues a stream from `from`: *out must hold the stream's first
+  // from.written bytes, as written by then, and nothing after them.
+  RangeEncoder(std::vector<uint8_t>* out, const Snapshot& from);
+
+  Snapshot snapshot() const {
+    return {low_,       range_,  pending_ff_,    cache_,
+            has_cache_, shifts_, bytes_written()};
+  }
 
   RangeEncoder(const RangeEncoder&) = delete;
   RangeEncoder& operator=(const RangeEncoder&) = delete;
@@ -54,6 +107,7 @@ class RangeEncoder {
   // Codes `bit` (0 or 1; nonzero counts as 1) with the model's probability,
   // then updates the model.
   void EncodeBit(AdaptiveBit& model, int bit) {
+    if (journal_ != nullptr) journal_->emplace_back(&model, model);
     const uint32_t bound = (range_ >> AdaptiveBit::kProbBits) * model.p0();
     if (bit == 0) {
       range_ = bound;
@@ -64,6 +118,10 @@ class RangeEncoder {
     model.Update(bit);
     Normalize();
   }
+
+  // Records every model EncodeBit updates from now on in *journal (null:
+  // none, the default; Reset() keeps the journal).
+  void set_journal(ModelJournal* journal) { journal_ = journal; }
 
   // Codes `bit` with a fixed probability P(0) = p0 / 2^15, p0 in [1, 32767]
   // (other values are clamped into that range, as the decoder does).
@@ -155,6 +213,7 @@ class RangeEncoder {
   uint8_t cache_ = 0;        // the byte before the pending 0xFF run
   bool has_cache_ = false;   // false until the (dropped) first byte passed
   uint64_t shifts_ = 0;      // bytes shifted out of the window so far
+  ModelJournal* journal_ = nullptr;
 };
 
 }  // namespace mocast::codec

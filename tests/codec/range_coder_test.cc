@@ -236,6 +236,86 @@ TEST(RangeCoderTest, AppendsAfterExistingBytesAndChainsStreams) {
   EXPECT_TRUE(dec2.ok());
 }
 
+// Whether two models are in the same state: the same probability now and
+// after the same updates (which depend on the count of updates seen).
+bool SameModel(AdaptiveBit a, AdaptiveBit b) {
+  for (int bit : {0, 1, 1, 0, 0, 0, 1, 0}) {
+    if (a.p0() != b.p0()) return false;
+    a.Update(bit);
+    b.Update(bit);
+  }
+  return a.p0() == b.p0();
+}
+
+// A stream continued from a snapshot codes what it would have coded
+// straight on, carries and pending 0xFF bytes included; the models a trial
+// changed go back (UndoModels) and forward again (RedoModels) exactly.
+TEST(RangeCoderTest, SnapshotsResumeAndJournalsUndoAndRedo) {
+  std::mt19937 rng(7);
+  int pending_at_cut = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::vector<AdaptiveBit> models(4);
+    // Skewed bits (long runs of 0xFF and carries), some bypass bits.
+    std::vector<std::pair<int, int>> script(1 + rng() % 300);
+    for (auto& [model, bit] : script) {
+      model = static_cast<int>(rng() % 5);  // 4: a bypass bit
+      bit = model == 4 ? rng() % 2 : rng() % 16 == 0;
+    }
+    const size_t cut = rng() % script.size();
+    auto run = [&](RangeEncoder& enc, size_t from, size_t to) {
+      for (size_t k = from; k < to; ++k) {
+        const auto [model, bit] = script[k];
+        if (model == 4) {
+          enc.EncodeBypass(static_cast<uint32_t>(bit), 1);
+        } else {
+          enc.EncodeBit(models[model], bit);
+        }
+      }
+    };
+    std::vector<uint8_t> straight;
+    RangeEncoder::Snapshot at_cut;
+    std::vector<AdaptiveBit> models_at_cut;
+    {
+      RangeEncoder enc(&straight);
+      run(enc, 0, cut);
+      at_cut = enc.snapshot();
+      pending_at_cut += at_cut.pending_ff > 0;
+      models_at_cut = models;
+      run(enc, cut, script.size());
+      enc.Finish();
+    }
+    const std::vector<AdaptiveBit> models_at_end = models;
+    // Back to the cut along a journal of the rest, then on from there.
+    ModelJournal journal, redo;
+    {
+      models = models_at_cut;
+      std::vector<uint8_t> scratch(straight.begin(),
+                                   straight.begin() + at_cut.written);
+      RangeEncoder enc(&scratch, at_cut);
+      enc.set_journal(&journal);
+      run(enc, cut, script.size());
+      enc.Finish();
+      ASSERT_EQ(scratch, straight) << trial;
+    }
+    UndoModels(journal, 0, &redo);
+    EXPECT_TRUE(journal.empty());
+    for (int m = 0; m < 4; ++m) {
+      EXPECT_TRUE(SameModel(models[m], models_at_cut[m])) << trial;
+    }
+    RedoModels(redo, redo.size(), journal);
+    EXPECT_TRUE(redo.empty());
+    for (int m = 0; m < 4; ++m) {
+      EXPECT_TRUE(SameModel(models[m], models_at_end[m])) << trial;
+    }
+    // And back again along what the redo recorded.
+    UndoModels(journal);
+    for (int m = 0; m < 4; ++m) {
+      EXPECT_TRUE(SameModel(models[m], models_at_cut[m])) << trial;
+    }
+  }
+  EXPECT_GT(pending_at_cut, 0);  // some cut fell in a run of 0xFF bytes
+}
+
 // A random script of coder operations, replayed by encoder and decoder.
 struct Op {
   enum Kind { kBit, kFixedBit, kBypass, kSymbol, kUniform } kind;
