@@ -47,6 +47,31 @@ constexpr double kFeedback = 0.8;
 constexpr int64_t kSkipTrialLevels = 2;
 constexpr double kSkipLambda = 0.2;
 
+// Byte trimming: a low-delay payload is paid in whole bytes (a range-coder
+// stream ends on a byte boundary, and the packet adds a length nibble), so
+// its last byte often carries a few bits. A predicted payload is coded;
+// then each nonzero level whose step towards zero costs less error than
+// kByteTrimLambda squared steps per bit of a byte (the levels the dead zone
+// just missed) is tried one step smaller, if the models estimate that the
+// saving can take the payload under its last byte (the coder's bits before
+// its flush minus the level's saving at most kByteTrimSlackBits over the
+// byte before); each try codes the payload again from that level on. The
+// try that saves the most bytes for the least error is kept if the bits it
+// saves, times the lambda, pay for its error; up to kByteTrimRounds times.
+// Trading error for the coder's exact bits instead (no byte boundary)
+// measured no better than not trimming (codec_rd --quick 1.188 / 1.169
+// against 1.186 / 1.163): the dead zone already does that. Measured with
+// codec_rd --quick, low-delay / P at 45 dB, 30 Hz / native: 1.186 / 1.163
+// without; every level tried (no estimate), lambda 0.05, 0.1, 0.14, 0.2,
+// one round: 1.175 / 1.152, 1.161 / 1.139, 1.166 / 1.144, 1.166 / 1.147;
+// 0.1 with two rounds 1.158 / 1.134, 0.14 with three 1.159 / 1.137; 0.1,
+// two rounds, the estimate's slack 0, 2, 4, 8 bits: 1.176 / 1.143, 1.169 /
+// 1.136, 1.158 / 1.131, 1.157 / 1.130 (each try coded from the start then;
+// 4 bits kept for speed).
+constexpr double kByteTrimLambda = 0.1;
+constexpr int kByteTrimRounds = 2;
+constexpr double kByteTrimSlackBits = 4;
+
 // The level of a magnitude `a` in steps.
 int64_t QuantizeMagnitude(double a, double dead_zone) {
   double level = std::floor(a + 0.5 - dead_zone);
@@ -87,18 +112,6 @@ void EncodeStep(RangeEncoder& enc, GroupModels& models, bool intra,
   *coded_step = step_index;
 }
 
-// What a skip trial restores: the models a predicted payload can change
-// (copied only when they can change: the copies were a sixth of low-delay
-// encoding time at 16 kbit/s on the bundled clip).
-struct SkipTrialState {
-  std::optional<IntegerContext> rotation;
-  std::optional<std::array<IntegerContext, 3>> component;
-  std::optional<IntegerContext> translation;
-  std::optional<IntegerContext> step_delta;
-  AdaptiveBit step_changed;
-  int coded_step;
-};
-
 }  // namespace
 
 GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
@@ -112,8 +125,12 @@ GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
       lossless_prev_(layout_.size(), FloatToOrdered(0.0f)),
       predictions_(layout_.size(), 0.0),
       targets_(layout_.size(), 0.0),
+      unit_targets_(layout_.size(), 0.0),
       residuals_(layout_.size(), 0.0),
       levels_(layout_.size(), 0),
+      points_(layout_.size()),
+      trial_points_(layout_.size()),
+      best_points_(layout_.size()),
       joints_(layout_.joints.size()) {}
 
 void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
@@ -153,6 +170,7 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
       targets_[i] = d + kFeedback * feedback_[i];
       if (layout_.joint_of[i] >= 0) continue;  // below, by joints
       levels_[i] = skip ? 0 : Quantize(targets_[i], step, kDeadZone);
+      unit_targets_[i] = targets_[i] / step;
       any |= levels_[i] != 0;
     }
   }
@@ -164,6 +182,7 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
       ToComponents(joints_[j].Basis(), &targets_[i], z);
       for (int k = 0; k < 3; ++k) {
         levels_[i + k] = skip ? 0 : Quantize(z[k], step, kDeadZone);
+        unit_targets_[i + k] = z[k] / step;
         any |= levels_[i + k] != 0;
       }
     }
@@ -174,37 +193,124 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     for (JointBasis& b : joints_) b.Reset();
   }
   bytes_.clear();
+  // The squared error, in squared steps, of moving level i one step towards
+  // zero.
+  auto trim_error = [&](int i) {
+    const int64_t l = levels_[i];
+    const int64_t m = l > 0 ? l - 1 : l + 1;
+    const double t = unit_targets_[i];
+    return (t - m) * (t - m) - (t - l) * (t - l);
+  };
+  bool trim = false;
   int64_t level_sum = 0;
-  if (!intra) {
-    for (int i = 0; i < n; ++i) level_sum += LevelMagnitude(levels_[i]);
+  if (any && !intra) {
+    for (int i = 0; i < n; ++i) {
+      level_sum += LevelMagnitude(levels_[i]);
+      trim |=
+          byte_trim_ && levels_[i] != 0 && trim_error(i) < kByteTrimLambda * 8;
+    }
   }
   // A predicted frame of a level or two: is it worth its payload?
-  const bool trial = any && !intra && level_sum <= kSkipTrialLevels;
-  std::optional<SkipTrialState> saved;
-  if (trial) {
-    saved.emplace();
-    if (layout_.rotations > 0) saved->rotation = models_.rotation;
-    if (!layout_.joints.empty()) saved->component = models_.component;
-    if (layout_.rotations < n) saved->translation = models_.translation;
-    if (step_index != coded_step_) saved->step_delta = models_.step_delta;
-    saved->step_changed = models_.step_changed;
-    saved->coded_step = coded_step_;
-  }
-  if (any) {
-    RangeEncoder enc(&bytes_);
-    EncodeStep(enc, models_, intra, step_index, &coded_step_);
-    uint32_t previous = 0;
-    for (int i = 0; i < n; ++i) {
-      IntegerContext& ctx = intra ? IntraContext(models_, layout_.rotation[i])
-                                  : ResidualContext(models_, layout_, i);
+  bool trial = any && !intra && level_sum <= kSkipTrialLevels;
+  // Trials undo what coding did to the models along journal_ (copying the
+  // models a payload can change instead, for every skip trial, took a sixth
+  // of low-delay encoding time at 16 kbit/s on the bundled clip).
+  const int step_before = coded_step_;
+  ModelJournal* journal = trial || trim ? &journal_ : nullptr;
+  auto undo = [&] {
+    UndoModels(journal_);
+    coded_step_ = step_before;
+  };
+  if (any) CodeLevels(intra, step_index, &bytes_, journal, trim);
+  for (int round = 0; trim && round < kByteTrimRounds; ++round) {
+    // Bits as they are paid: whole bytes, and a length nibble if any.
+    auto paid = [](size_t bytes) {
+      return bytes == 0 ? 0.0 : 8.0 * static_cast<double>(bytes) + 4.0;
+    };
+    const size_t size_now = bytes_.size();
+    const double limit =
+        8.0 * (static_cast<double>(size_now) - 1) + kByteTrimSlackBits;
+    // The levels worth a try, last first: a step towards zero that costs
+    // little error and that the models (as coded) estimate takes the
+    // payload under its last byte; or the payload's only level of 1.
+    candidates_.clear();
+    for (int i = n - 1; i >= 0; --i) {
+      if (levels_[i] == 0 || trim_error(i) >= kByteTrimLambda * 8) continue;
+      const int64_t l = levels_[i];
+      const int64_t m = l > 0 ? l - 1 : l + 1;
+      if (m == 0 && level_sum == 1) {
+        candidates_.push_back(i);
+        continue;
+      }
       const int selector =
-          intra ? IntegerMagnitudeBucket(previous)
-                : ResidualSelector(history_[i].last_magnitude, previous);
-      EncodeLevel(enc, ctx, selector, levels_[i]);
-      previous = LevelMagnitude(levels_[i]);
+          ResidualSelector(history_[i].last_magnitude,
+                           i > 0 ? LevelMagnitude(levels_[i - 1]) : 0);
+      const IntegerContext& ctx = ResidualContext(models_, layout_, i);
+      const double saving =
+          EstimateIntegerBits(ctx, selector, static_cast<int32_t>(l)) -
+          EstimateIntegerBits(ctx, selector, static_cast<int32_t>(m));
+      if (static_cast<double>(coded_bits_) - saving <= limit) {
+        candidates_.push_back(i);
+      }
     }
-    enc.Finish();
+    if (candidates_.empty()) break;
+    // Each try codes the payload again from its level on, from the coder
+    // and models as they were there (the models taken back along the
+    // journal, the coded ones kept in coded_redo_ to go forward again).
+    double best_gain = 0;
+    int best = -1;
+    uint64_t best_bits = coded_bits_;
+    coded_redo_.clear();
+    for (int i : candidates_) {
+      const size_t mark = points_[i].journal;
+      UndoModels(journal_, mark, &coded_redo_);
+      const int64_t l = levels_[i];
+      const bool vanishes = l * l == 1 && level_sum == 1;
+      if (vanishes) {
+        trial_bytes_.clear();
+      } else {
+        levels_[i] = l > 0 ? l - 1 : l + 1;
+        CodeLevelsFrom(i, &trial_bytes_);
+        levels_[i] = l;
+        UndoModels(journal_, mark, &trial_redo_);
+      }
+      const double gain =
+          kByteTrimLambda * (paid(size_now) - paid(trial_bytes_.size())) -
+          trim_error(i);
+      if (gain > best_gain) {
+        best_gain = gain;
+        best = i;
+        best_bytes_.swap(trial_bytes_);
+        best_redo_.swap(trial_redo_);
+        best_points_.swap(trial_points_);
+        best_bits = coded_bits_;
+      }
+      trial_redo_.clear();
+    }
+    // The models stand where the first candidate's level was coded (the
+    // last one tried). Forward to the coded payload or to the best try.
+    const size_t low_mark = points_[candidates_.back()].journal;
+    if (best < 0) {
+      RedoModels(coded_redo_, coded_redo_.size(), journal_);
+      break;
+    }
+    const int64_t l = levels_[best];
+    levels_[best] = l > 0 ? l - 1 : l + 1;
+    level_sum -= 1;
+    any = level_sum > 0;
+    if (!any) {
+      undo();
+      bytes_.clear();
+      break;
+    }
+    RedoModels(coded_redo_, points_[best].journal - low_mark, journal_);
+    RedoModels(best_redo_, best_redo_.size(), journal_);
+    bytes_.swap(best_bytes_);
+    coded_bits_ = best_bits;
+    std::copy(best_points_.begin() + best, best_points_.begin() + n,
+              points_.begin() + best);
   }
+  trial = any && !intra && level_sum <= kSkipTrialLevels;
   if (trial) {
     // Distortion saved by coding, in squared steps, against the bits.
     LowDelayResiduals(layout_, joints_, levels_.data(), step_index, intra,
@@ -224,17 +330,13 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     }
     const double bits = 8.0 * bytes_.size() + 4.0;
     if (saved_d < kSkipLambda * bits) {
-      if (saved->rotation) models_.rotation = *saved->rotation;
-      if (saved->component) models_.component = *saved->component;
-      if (saved->translation) models_.translation = *saved->translation;
-      if (saved->step_delta) models_.step_delta = *saved->step_delta;
-      models_.step_changed = saved->step_changed;
-      coded_step_ = saved->coded_step;
+      undo();
       std::fill(levels_.begin(), levels_.end(), 0);
       any = false;
       bytes_.clear();
     }
   }
+  journal_.clear();
   payload->assign(bytes_.begin(), bytes_.end());
   LowDelayResiduals(layout_, joints_, levels_.data(), any ? coded_step_ : 0,
                     intra, residuals_.data());
@@ -255,6 +357,42 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
       joints_[j].Add(&residuals_[layout_.joints[j]]);
     }
   }
+}
+
+void GroupEncoder::CodeLevels(bool intra, int step_index,
+                              std::vector<uint8_t>* out, ModelJournal* journal,
+                              bool points) {
+  out->clear();
+  RangeEncoder enc(out);
+  enc.set_journal(journal);
+  EncodeStep(enc, models_, intra, step_index, &coded_step_);
+  CodeLevelsOn(enc, intra, 0, points ? &points_ : nullptr);
+}
+
+void GroupEncoder::CodeLevelsFrom(int first, std::vector<uint8_t>* out) {
+  out->assign(bytes_.begin(), bytes_.begin() + points_[first].coder.written);
+  RangeEncoder enc(out, points_[first].coder);
+  enc.set_journal(&journal_);
+  CodeLevelsOn(enc, /*intra=*/false, first, &trial_points_);
+}
+
+void GroupEncoder::CodeLevelsOn(RangeEncoder& enc, bool intra, int first,
+                                std::vector<CodePoint>* points) {
+  uint32_t previous = first > 0 ? LevelMagnitude(levels_[first - 1]) : 0;
+  for (int i = first; i < layout_.size(); ++i) {
+    if (points != nullptr) {
+      (*points)[i] = {enc.snapshot(), journal_.size()};
+    }
+    IntegerContext& ctx = intra ? IntraContext(models_, layout_.rotation[i])
+                                : ResidualContext(models_, layout_, i);
+    const int selector =
+        intra ? IntegerMagnitudeBucket(previous)
+              : ResidualSelector(history_[i].last_magnitude, previous);
+    EncodeLevel(enc, ctx, selector, levels_[i]);
+    previous = LevelMagnitude(levels_[i]);
+  }
+  coded_bits_ = enc.BitsSoFar();
+  enc.Finish();
 }
 
 void GroupEncoder::EncodeLossless(const double* frame, bool intra,

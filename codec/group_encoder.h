@@ -25,10 +25,17 @@
 #include <vector>
 
 #include "codec/group_coder_shared.h"
+#include "codec/range_encoder.h"
 #include "codec/stream_header.h"
 #include "motion/clip.h"
 
 namespace mocast::codec {
+
+// Where a level's coding starts in a low-delay payload.
+struct CodePoint {
+  RangeEncoder::Snapshot coder;
+  size_t journal = 0;
+};
 
 class GroupEncoder {
  public:
@@ -37,6 +44,13 @@ class GroupEncoder {
   GroupEncoder& operator=(const GroupEncoder&) = default;
 
   const GroupLayout& layout() const { return layout_; }
+  // Low delay: whether predicted payloads may give up a little error to
+  // end a byte shorter (the byte trim in the .cc; on by default). The rate
+  // control turns it off in a second that would fall short of its budget
+  // anyway: the bundled clip at 24 Hz and 750 bit/s, in a second opening
+  // with an intra packet of 37 % of the budget and a still half second,
+  // ended 27.5 % under with it on (18.9 % before the trim).
+  void set_byte_trim(bool on) { byte_trim_ = on; }
 
   // Low-delay and lossless modes: codes the group's channels of `frame` (a
   // whole frame) at quantizer index `step_index`, writes their
@@ -67,6 +81,18 @@ class GroupEncoder {
                  double* recon, std::string* payload);
   void EncodeLossless(const double* frame, bool intra, double* recon,
                       std::string* payload);
+  // Low delay: codes the step index and levels_ into *out (replaced),
+  // updating the models (and recording them in *journal if not null; with
+  // `points`, also where each level starts, in points_, which needs the
+  // journal_).
+  void CodeLevels(bool intra, int step_index, std::vector<uint8_t>* out,
+                  ModelJournal* journal, bool points);
+  // A byte trim's try: bytes_ coded again from level `first` on (levels_
+  // as they are now, the models as they were there: journal_ taken back to
+  // points_[first]), into *out, recording in journal_ and trial_points_.
+  void CodeLevelsFrom(int first, std::vector<uint8_t>* out);
+  void CodeLevelsOn(RangeEncoder& enc, bool intra, int first,
+                    std::vector<CodePoint>* points);
 
   GroupLayout layout_;
   double sample_rate_hz_;
@@ -78,6 +104,14 @@ class GroupEncoder {
   std::vector<double> last_original_;  // block: previous block's last input
   std::vector<uint32_t> lossless_prev_;
   std::vector<uint8_t> bytes_;
+  std::vector<uint8_t> trial_bytes_;  // low delay: a byte trim's try
+  uint64_t coded_bits_ = 0;  // CodeLevels: the coder's bits before its flush
+  // Low delay: the models coding a payload changed (for trials to undo),
+  // and the states to go forward to after the tries of a byte trim.
+  bool byte_trim_ = true;
+  ModelJournal journal_, coded_redo_, trial_redo_, best_redo_;
+  std::vector<uint8_t> best_bytes_;
+  std::vector<int> candidates_;
   // Shared with trial copies (a cache of fixed matrices).
   std::shared_ptr<DstBasis> basis_ = std::make_shared<DstBasis>();
   // PrepareBlock's results: per channel the origin (an inter block's
@@ -110,8 +144,12 @@ class GroupEncoder {
   // base), levels (joints: of their components).
   std::vector<double> predictions_;
   std::vector<double> targets_;
+  std::vector<double> unit_targets_;  // what each level quantized, in steps
   std::vector<double> residuals_;
   std::vector<int64_t> levels_;
+  // Where each level's coding starts (the coder, the journal's size): of
+  // bytes_, of a byte trim's try and of its best try.
+  std::vector<CodePoint> points_, trial_points_, best_points_;
   // Low delay: per joint of layout_.joints, its residuals' covariance and
   // basis.
   std::vector<JointBasis> joints_;

@@ -314,6 +314,12 @@ bool RateController::RestOfSecond(SecondRest* rest) const {
   return true;
 }
 
+bool RateController::OnCourse() const {
+  SecondRest rest;
+  if (!RestOfSecond(&rest)) return true;
+  return second_bits_ + RestBits(rest, index_) >= rest.budget;
+}
+
 double RateController::RestBits(const SecondRest& rest, double index) const {
   // The models are at index_.
   return std::max(inter_long_, 0.0) * rest_inter_scale_ *

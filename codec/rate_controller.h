@@ -182,6 +182,12 @@ class RateController {
   // before it is whole.
   bool IsLastPartialSecond(int64_t second) const;
 
+  // Whether the current calendar second is on course to spend its budget:
+  // the bits spent in it plus what its other frames would spend at the
+  // current index at least its budget. True where there is no second to
+  // guard (the first, or before a packet of the second).
+  bool OnCourse() const;
+
   // Accounts for one packet of `bits` covering `frames` frames.
   void Update(int64_t bits, int frames, bool intra);
 

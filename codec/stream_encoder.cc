@@ -289,6 +289,11 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
       groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
       continue;
     }
+    // A second on course to fall short of its budget has no bits to save:
+    // its payloads keep their last bytes.
+    const RateController* rate =
+        stream_rate_ ? stream_rate_.get() : group_rate_[g].get();
+    groups_[g]->set_byte_trim(rate == nullptr || rate->OnCourse());
     groups_[g]->EncodeFrame(frame.data(), intra, StepIndex(g),
                             packet.reconstruction.data(), &payloads[g]);
   }

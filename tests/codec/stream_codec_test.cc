@@ -12,6 +12,8 @@
 #include "absl/strings/str_cat.h"
 #include "codec/byte_io.h"
 #include "codec/group_coder_shared.h"
+#include "codec/group_decoder.h"
+#include "codec/group_encoder.h"
 #include "codec/mcs_file.h"
 #include "codec/packet.h"
 #include "codec/stream_decoder.h"
@@ -825,6 +827,74 @@ TEST(JointBasisTest, TracksTheEigenvectorsOfTheResidualCovariance) {
 // three angles moving alike but independently: low delay 0.60x (0.89x
 // channel by channel, where the three levels' magnitudes only share
 // contexts), block 0.47x (0.87x channel by channel).
+// Byte trimming (group_encoder.cc): a low-delay payload is paid in whole
+// bytes, and a level that just missed the dead zone is stepped towards zero
+// when that ends its payload a byte shorter for little error. Every group of
+// the bundled clip at 30 Hz, a fixed step of 1 degree, an intra frame every
+// second, coded with the trim and without it: the decoder follows either
+// bit for bit, and the trim saves bytes for an error the bytes pay for.
+TEST(GroupEncoderTest, AByteTrimEndsPayloadsShorterForLittleError) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
+  EncoderConfig config = Config(CodecMode::kLowDelay, 0);
+  const int index = IndexForStep(1.0);
+  config.fixed_step_index = index;
+  const StreamHeader header =
+      StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config)
+          .value()
+          ->header();
+  struct Cost {
+    double bytes = 0;
+    double payloads = 0;
+    double squared_steps = 0;  // squared error, in squared steps
+  };
+  auto code = [&](bool trim) {
+    Cost cost;
+    std::vector<double> recon(clip.num_channels()),
+        decoded(clip.num_channels());
+    std::string payload;
+    for (motion::JointGroup g : motion::kAllJointGroups) {
+      GroupEncoder encoder(header, g);
+      GroupDecoder decoder(header, g);
+      encoder.set_byte_trim(trim);
+      const GroupLayout& layout = encoder.layout();
+      for (int f = 0; f < clip.num_frames(); ++f) {
+        const bool intra = f % 30 == 0;
+        encoder.EncodeFrame(clip.frames.row(f).data(), intra, index,
+                            recon.data(), &payload);
+        EXPECT_TRUE(
+            decoder.DecodeFrame(AsBytes(payload), intra, decoded.data()).ok());
+        cost.bytes += static_cast<double>(payload.size());
+        cost.payloads += !payload.empty();
+        for (int i = 0; i < layout.size(); ++i) {
+          const int c = layout.channels[i];
+          EXPECT_EQ(decoded[c], recon[c]) << f << " " << c;
+          const double d =
+              (layout.rotation[i]
+                   ? motion::WrappedDifference(clip.frames(f, c), recon[c])
+                   : clip.frames(f, c) - recon[c]) /
+              layout.Step(i, index);
+          cost.squared_steps += d * d;
+        }
+      }
+    }
+    return cost;
+  };
+  const Cost on = code(true), off = code(false);
+  std::printf(
+      "  trim on %.0f bytes, %.0f payloads, %.1f squared steps; off "
+      "%.0f, %.0f, %.1f\n",
+      on.bytes, on.payloads, on.squared_steps, off.bytes, off.payloads,
+      off.squared_steps);
+  EXPECT_LT(on.bytes, 0.95 * off.bytes);
+  // The error bought (plain squared error, unweighted: the trim's error,
+  // carried on by the noise feedback, lies at the low frequencies VMSE
+  // weighs least, so codec_rd's VPSNR-based ratios improve): 5380 against
+  // 5761 bytes for 1.28x the squared error; a trim at lambda 0.4 instead of
+  // 0.1 took 5146 bytes for 1.69x.
+  EXPECT_GT(on.squared_steps, off.squared_steps);
+  EXPECT_LT(on.squared_steps, 1.4 * off.squared_steps);
+}
+
 TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
   motion::Clip still = BundledClip();
   for (int f = 1; f < still.num_frames(); ++f) {
