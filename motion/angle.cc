@@ -4,9 +4,7 @@
 
 namespace mocast::motion {
 
-double WrapAngle(double angle) {
-  // Already in range: exact (the shift below would round tiny values).
-  if (angle >= -180.0 && angle < 180.0) return angle;
+double WrapAngleOutOfRange(double angle) {
   // fmod keeps the sign of the dividend, so shift into [0, 360) first.
   double r = std::fmod(angle + 180.0, 360.0);
   if (r < 0.0) r += 360.0;
@@ -14,7 +12,5 @@ double WrapAngle(double angle) {
   if (r >= 360.0) r -= 360.0;
   return r - 180.0;
 }
-
-double WrappedDifference(double a, double b) { return WrapAngle(a - b); }
 
 }  // namespace mocast::motion
