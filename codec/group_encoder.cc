@@ -1,5 +1,6 @@
 #include "codec/group_encoder.h"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -50,27 +51,44 @@ constexpr double kSkipLambda = 0.2;
 // Byte trimming: a low-delay payload is paid in whole bytes (a range-coder
 // stream ends on a byte boundary, and the packet adds a length nibble), so
 // its last byte often carries a few bits. A predicted payload is coded;
-// then each nonzero level whose step towards zero costs less error than
-// kByteTrimLambda squared steps per bit of a byte (the levels the dead zone
-// just missed) is tried one step smaller, if the models estimate that the
-// saving can take the payload under its last byte (the coder's bits before
-// its flush minus the level's saving at most kByteTrimSlackBits over the
-// byte before); each try codes the payload again from that level on. The
-// try that saves the most bytes for the least error is kept if the bits it
-// saves, times the lambda, pay for its error; up to kByteTrimRounds times.
-// Trading error for the coder's exact bits instead (no byte boundary)
-// measured no better than not trimming (codec_rd --quick 1.188 / 1.169
-// against 1.186 / 1.163): the dead zone already does that. Measured with
-// codec_rd --quick, low-delay / P at 45 dB, 30 Hz / native: 1.186 / 1.163
-// without; every level tried (no estimate), lambda 0.05, 0.1, 0.14, 0.2,
-// one round: 1.175 / 1.152, 1.161 / 1.139, 1.166 / 1.144, 1.166 / 1.147;
-// 0.1 with two rounds 1.158 / 1.134, 0.14 with three 1.159 / 1.137; 0.1,
-// two rounds, the estimate's slack 0, 2, 4, 8 bits: 1.176 / 1.143, 1.169 /
-// 1.136, 1.158 / 1.131, 1.157 / 1.130 (each try coded from the start then;
-// 4 bits kept for speed).
+// then levels are tried one step off, each try coding the payload again
+// from that level on:
+//  - towards zero, a nonzero level whose step costs less error than
+//    kByteTrimLambda squared steps per bit of a byte (the levels the dead
+//    zone just missed), if the models estimate that the saving can take
+//    the payload under its last byte (the coder's bits before its flush
+//    minus the level's saving at most kByteTrimSlackBits over the byte
+//    before);
+//  - away from zero, a level the dead zone rounded down (its input over
+//    half a step past it), if the models estimate that the extra bits fit
+//    (at most kByteFillSlackBits over the payload's bytes): it can fill the
+//    bits the last byte pays for anyway, with less error.
+// The try with the best gain (kByteTrimLambda times the bits its bytes
+// save, minus the error it adds) is kept if that is positive; up to
+// kByteTrimRounds times. Trading error for the coder's exact bits instead
+// (no byte boundary) measured no better than not trimming (codec_rd
+// --quick 1.188 / 1.169 against 1.186 / 1.163): the dead zone already does
+// that. Measured with codec_rd --quick, low-delay / P at 45 dB, 30 Hz /
+// native, towards zero only: 1.186 / 1.163 without; every level tried (no
+// estimate), lambda 0.05, 0.1, 0.14, 0.2, one round: 1.175 / 1.152, 1.161 /
+// 1.139, 1.166 / 1.144, 1.166 / 1.147; 0.1 with two rounds 1.158 / 1.134,
+// 0.14 with three 1.159 / 1.137; 0.1, two rounds, the estimate's slack 0,
+// 2, 4, 8 bits: 1.176 / 1.143, 1.169 / 1.136, 1.158 / 1.131, 1.157 / 1.130
+// (4 kept for speed). With the rate control's course rule (stream_encoder
+// .cc) 1.165 / 1.141; then away from zero too, its slack -4, -1, 2, 5, 8
+// bits: 1.158 / 1.132, 1.155 / 1.126, 1.145 / 1.116, 1.142 / 1.110, 1.141
+// / 1.109 (low-delay-cq 0.980 / 0.915 -> 0.950 / 0.878); three or four
+// rounds no better. Then with the course rule at 0.9 of the budget: every
+// candidate tried 1.128 / 1.095; only the kByteTries of the best estimated
+// gains (a byte's worth for a step towards zero, the error removed for one
+// away), 1, 2, 3: 1.150 / 1.123, 1.143 / 1.103, 1.127 / 1.092, encoding
+// (codec_speed, low delay) 7.2, 6.5, 6.7 M channel-samples/s against 5.5
+// for all (-O3; 8.8 to 9.8 without byte trimming).
 constexpr double kByteTrimLambda = 0.1;
 constexpr int kByteTrimRounds = 2;
 constexpr double kByteTrimSlackBits = 4;
+constexpr double kByteFillSlackBits = 8;
+constexpr size_t kByteTries = 3;
 
 // The level of a magnitude `a` in steps.
 int64_t QuantizeMagnitude(double a, double dead_zone) {
@@ -128,9 +146,6 @@ GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
       unit_targets_(layout_.size(), 0.0),
       residuals_(layout_.size(), 0.0),
       levels_(layout_.size(), 0),
-      points_(layout_.size()),
-      trial_points_(layout_.size()),
-      best_points_(layout_.size()),
       joints_(layout_.joints.size()) {}
 
 void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
@@ -201,13 +216,22 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     const double t = unit_targets_[i];
     return (t - m) * (t - m) - (t - l) * (t - l);
   };
+  // The level away from zero that the dead zone rounded level i down from,
+  // if it did (else the level itself).
+  auto fill_level = [&](int i) -> int64_t {
+    const int64_t l = levels_[i];
+    const double t = unit_targets_[i];
+    if (std::abs(t) - static_cast<double>(LevelMagnitude(l)) <= 0.5) return l;
+    return t > 0 ? l + 1 : l - 1;
+  };
   bool trim = false;
   int64_t level_sum = 0;
   if (any && !intra) {
     for (int i = 0; i < n; ++i) {
       level_sum += LevelMagnitude(levels_[i]);
-      trim |=
-          byte_trim_ && levels_[i] != 0 && trim_error(i) < kByteTrimLambda * 8;
+      trim |= byte_trim_ &&
+              ((levels_[i] != 0 && trim_error(i) < kByteTrimLambda * 8) ||
+               fill_level(i) != levels_[i]);
     }
   }
   // A predicted frame of a level or two: is it worth its payload?
@@ -235,11 +259,29 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     // payload under its last byte; or the payload's only level of 1.
     candidates_.clear();
     for (int i = n - 1; i >= 0; --i) {
+      if (fill_level(i) != levels_[i]) {
+        const int64_t l = levels_[i];
+        const int64_t m = fill_level(i);
+        const int selector =
+            ResidualSelector(history_[i].last_magnitude,
+                             i > 0 ? LevelMagnitude(levels_[i - 1]) : 0);
+        const IntegerContext& ctx = ResidualContext(models_, layout_, i);
+        const double extra =
+            EstimateIntegerBits(ctx, selector, static_cast<int32_t>(m)) -
+            EstimateIntegerBits(ctx, selector, static_cast<int32_t>(l));
+        if (static_cast<double>(coded_bits_) + extra <=
+            8.0 * static_cast<double>(size_now) + kByteFillSlackBits) {
+          const double t = unit_targets_[i];
+          candidates_.push_back({i, m, (t - l) * (t - l) - (t - m) * (t - m)});
+        }
+        continue;
+      }
       if (levels_[i] == 0 || trim_error(i) >= kByteTrimLambda * 8) continue;
       const int64_t l = levels_[i];
       const int64_t m = l > 0 ? l - 1 : l + 1;
       if (m == 0 && level_sum == 1) {
-        candidates_.push_back(i);
+        candidates_.push_back(
+            {i, m, kByteTrimLambda * paid(size_now) - trim_error(i)});
         continue;
       }
       const int selector =
@@ -250,10 +292,21 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
           EstimateIntegerBits(ctx, selector, static_cast<int32_t>(l)) -
           EstimateIntegerBits(ctx, selector, static_cast<int32_t>(m));
       if (static_cast<double>(coded_bits_) - saving <= limit) {
-        candidates_.push_back(i);
+        candidates_.push_back({i, m, kByteTrimLambda * 8 - trim_error(i)});
       }
     }
     if (candidates_.empty()) break;
+    // The kByteTries best by their estimated gains, tried last first.
+    if (candidates_.size() > kByteTries) {
+      std::nth_element(
+          candidates_.begin(), candidates_.begin() + kByteTries,
+          candidates_.end(),
+          [](const ByteTry& a, const ByteTry& b) { return a.gain > b.gain; });
+      candidates_.resize(kByteTries);
+      std::sort(
+          candidates_.begin(), candidates_.end(),
+          [](const ByteTry& a, const ByteTry& b) { return a.index > b.index; });
+    }
     // Each try codes the payload again from its level on, from the coder
     // and models as they were there (the models taken back along the
     // journal, the coded ones kept in coded_redo_ to go forward again).
@@ -261,25 +314,29 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     int best = -1;
     uint64_t best_bits = coded_bits_;
     coded_redo_.clear();
-    for (int i : candidates_) {
+    int64_t best_level = 0;
+    for (const auto& [i, m, estimate] : candidates_) {
       const size_t mark = points_[i].journal;
       UndoModels(journal_, mark, &coded_redo_);
       const int64_t l = levels_[i];
-      const bool vanishes = l * l == 1 && level_sum == 1;
+      const bool vanishes = m == 0 && level_sum == 1;
       if (vanishes) {
         trial_bytes_.clear();
       } else {
-        levels_[i] = l > 0 ? l - 1 : l + 1;
+        levels_[i] = m;
         CodeLevelsFrom(i, &trial_bytes_);
         levels_[i] = l;
         UndoModels(journal_, mark, &trial_redo_);
       }
+      const double t = unit_targets_[i];
+      const double error = (t - m) * (t - m) - (t - l) * (t - l);
       const double gain =
           kByteTrimLambda * (paid(size_now) - paid(trial_bytes_.size())) -
-          trim_error(i);
+          error;
       if (gain > best_gain) {
         best_gain = gain;
         best = i;
+        best_level = m;
         best_bytes_.swap(trial_bytes_);
         best_redo_.swap(trial_redo_);
         best_points_.swap(trial_points_);
@@ -289,14 +346,14 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     }
     // The models stand where the first candidate's level was coded (the
     // last one tried). Forward to the coded payload or to the best try.
-    const size_t low_mark = points_[candidates_.back()].journal;
+    const size_t low_mark = points_[candidates_.back().index].journal;
     if (best < 0) {
       RedoModels(coded_redo_, coded_redo_.size(), journal_);
       break;
     }
-    const int64_t l = levels_[best];
-    levels_[best] = l > 0 ? l - 1 : l + 1;
-    level_sum -= 1;
+    level_sum += static_cast<int64_t>(LevelMagnitude(best_level)) -
+                 static_cast<int64_t>(LevelMagnitude(levels_[best]));
+    levels_[best] = best_level;
     any = level_sum > 0;
     if (!any) {
       undo();
@@ -366,6 +423,13 @@ void GroupEncoder::CodeLevels(bool intra, int step_index,
   RangeEncoder enc(out);
   enc.set_journal(journal);
   EncodeStep(enc, models_, intra, step_index, &coded_step_);
+  if (points && points_.empty()) {
+    // Sized on first use: block mode's trial copies of the encoder stay
+    // light.
+    points_.resize(layout_.size());
+    trial_points_.resize(layout_.size());
+    best_points_.resize(layout_.size());
+  }
   CodeLevelsOn(enc, intra, 0, points ? &points_ : nullptr);
 }
 

@@ -22,6 +22,7 @@
 #include <array>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "codec/group_coder_shared.h"
@@ -111,7 +112,13 @@ class GroupEncoder {
   bool byte_trim_ = true;
   ModelJournal journal_, coded_redo_, trial_redo_, best_redo_;
   std::vector<uint8_t> best_bytes_;
-  std::vector<int> candidates_;
+  // A byte trim's try: level `index` at `level`, its estimated gain.
+  struct ByteTry {
+    int index;
+    int64_t level;
+    double gain;
+  };
+  std::vector<ByteTry> candidates_;
   // Shared with trial copies (a cache of fixed matrices).
   std::shared_ptr<DstBasis> basis_ = std::make_shared<DstBasis>();
   // PrepareBlock's results: per channel the origin (an inter block's

@@ -314,10 +314,10 @@ bool RateController::RestOfSecond(SecondRest* rest) const {
   return true;
 }
 
-bool RateController::OnCourse() const {
+bool RateController::OnCourse(double fraction) const {
   SecondRest rest;
   if (!RestOfSecond(&rest)) return true;
-  return second_bits_ + RestBits(rest, index_) >= rest.budget;
+  return second_bits_ + RestBits(rest, index_) >= fraction * rest.budget;
 }
 
 double RateController::RestBits(const SecondRest& rest, double index) const {

@@ -182,11 +182,11 @@ class RateController {
   // before it is whole.
   bool IsLastPartialSecond(int64_t second) const;
 
-  // Whether the current calendar second is on course to spend its budget:
-  // the bits spent in it plus what its other frames would spend at the
-  // current index at least its budget. True where there is no second to
-  // guard (the first, or before a packet of the second).
-  bool OnCourse() const;
+  // Whether the current calendar second is on course to spend `fraction`
+  // of its budget: the bits spent in it plus what its other frames would
+  // spend at the current index at least that. True where there is no
+  // second to guard (the first, or before a packet of the second).
+  bool OnCourse(double fraction) const;
 
   // Accounts for one packet of `bits` covering `frames` frames.
   void Update(int64_t bits, int frames, bool intra);

@@ -14,6 +14,19 @@ using motion::JointGroup;
 using motion::kNumJointGroups;
 
 namespace {
+
+// Low delay: the byte trim (group_encoder.cc) is off in a calendar second
+// on course to spend less than this fraction of its budget at the current
+// index: bits saved there make the second fall shorter, and the guard then
+// has to reach for a finer quantizer within the second. Without this the
+// bundled clip at 24 Hz and 750 bit/s (unit test) ended a second 27.5 %
+// under (18.9 % before the trim). rate_control_loss.py low-delay
+// (LENGTH=1) with the trim off below 1.0 / 0.9 of the budget: default set
+// 1.334 / 1.316, 0 / 0 of 90 means outside 5 %; 500 to 1000 bit/s at five
+// rates 1.462 / 1.455, 2 / 0 of 130; 29.97, 50, 100 Hz 1.349 / 1.332, 0 /
+// 0 of 135; 10, 15 Hz 1.246 / 1.233, 2 / 2 of 81, 2 / 2 of 1054 seconds
+// outside 25 % (all other sets 0 seconds outside).
+constexpr double kByteTrimCourse = 0.9;
 // The longest block EncoderConfig::block_duration_s allows.
 int MaxBlockFrames(double sample_rate_hz, double block_duration_s) {
   return std::max(4, static_cast<int>(
@@ -289,11 +302,12 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
       groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
       continue;
     }
-    // A second on course to fall short of its budget has no bits to save:
-    // its payloads keep their last bytes.
+    // A second on course to end over 10 % short of its budget has no bits
+    // to save: its payloads keep their last bytes (set_byte_trim).
     const RateController* rate =
         stream_rate_ ? stream_rate_.get() : group_rate_[g].get();
-    groups_[g]->set_byte_trim(rate == nullptr || rate->OnCourse());
+    groups_[g]->set_byte_trim(rate == nullptr ||
+                              rate->OnCourse(kByteTrimCourse));
     groups_[g]->EncodeFrame(frame.data(), intra, StepIndex(g),
                             packet.reconstruction.data(), &payloads[g]);
   }

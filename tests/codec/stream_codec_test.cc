@@ -828,10 +828,11 @@ TEST(JointBasisTest, TracksTheEigenvectorsOfTheResidualCovariance) {
 // channel by channel, where the three levels' magnitudes only share
 // contexts), block 0.47x (0.87x channel by channel).
 // Byte trimming (group_encoder.cc): a low-delay payload is paid in whole
-// bytes, and a level that just missed the dead zone is stepped towards zero
-// when that ends its payload a byte shorter for little error. Every group of
-// the bundled clip at 30 Hz, a fixed step of 1 degree, an intra frame every
-// second, coded with the trim and without it: the decoder follows either
+// bytes; a level that just missed the dead zone is stepped towards zero
+// when that ends its payload a byte shorter for little error, and one the
+// dead zone rounded down is stepped back up when the bits fit the bytes. Every
+// group of the bundled clip at 30 Hz, a fixed step of 1 degree, an intra frame
+// every second, coded with the trim and without it: the decoder follows either
 // bit for bit, and the trim saves bytes for an error the bytes pay for.
 TEST(GroupEncoderTest, AByteTrimEndsPayloadsShorterForLittleError) {
   const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
@@ -885,14 +886,14 @@ TEST(GroupEncoderTest, AByteTrimEndsPayloadsShorterForLittleError) {
       "%.0f, %.0f, %.1f\n",
       on.bytes, on.payloads, on.squared_steps, off.bytes, off.payloads,
       off.squared_steps);
-  EXPECT_LT(on.bytes, 0.95 * off.bytes);
-  // The error bought (plain squared error, unweighted: the trim's error,
+  EXPECT_LT(on.bytes, 0.96 * off.bytes);
+  // The error bought (plain squared error, unweighted; the trim's error,
   // carried on by the noise feedback, lies at the low frequencies VMSE
-  // weighs least, so codec_rd's VPSNR-based ratios improve): 5380 against
-  // 5761 bytes for 1.28x the squared error; a trim at lambda 0.4 instead of
-  // 0.1 took 5146 bytes for 1.69x.
+  // weighs least): 5434 against 5761 bytes for 1.08x the squared error.
+  // Trimming towards zero alone took 5380 bytes for 1.28x, and at lambda
+  // 0.4 instead of 0.1, 5146 bytes for 1.69x.
   EXPECT_GT(on.squared_steps, off.squared_steps);
-  EXPECT_LT(on.squared_steps, 1.4 * off.squared_steps);
+  EXPECT_LT(on.squared_steps, 1.2 * off.squared_steps);
 }
 
 TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
