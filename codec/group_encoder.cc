@@ -208,14 +208,17 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     for (JointBasis& b : joints_) b.Reset();
   }
   bytes_.clear();
-  // The squared error, in squared steps, of moving level i one step towards
-  // zero.
-  auto trim_error = [&](int i) {
+  // The squared error, in squared steps, that level i at `m` adds to its
+  // own (negative: removes).
+  auto step_error = [&](int i, int64_t m) {
     const int64_t l = levels_[i];
-    const int64_t m = l > 0 ? l - 1 : l + 1;
     const double t = unit_targets_[i];
     return (t - m) * (t - m) - (t - l) * (t - l);
   };
+  auto towards_zero = [&](int i) {
+    return levels_[i] > 0 ? levels_[i] - 1 : levels_[i] + 1;
+  };
+  auto trim_error = [&](int i) { return step_error(i, towards_zero(i)); };
   // The level away from zero that the dead zone rounded level i down from,
   // if it did (else the level itself).
   auto fill_level = [&](int i) -> int64_t {
@@ -223,6 +226,14 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     const double t = unit_targets_[i];
     if (std::abs(t) - static_cast<double>(LevelMagnitude(l)) <= 0.5) return l;
     return t > 0 ? l + 1 : l - 1;
+  };
+  // The bits level i at `m` would add, as the models estimate them now.
+  auto extra_bits = [&](int i, int64_t m) {
+    const int selector = ResidualSelector(
+        history_[i].last_magnitude, i > 0 ? LevelMagnitude(levels_[i - 1]) : 0);
+    const IntegerContext& ctx = ResidualContext(models_, layout_, i);
+    return EstimateIntegerBits(ctx, selector, static_cast<int32_t>(m)) -
+           EstimateIntegerBits(ctx, selector, static_cast<int32_t>(levels_[i]));
   };
   bool trim = false;
   int64_t level_sum = 0;
@@ -254,44 +265,29 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     const size_t size_now = bytes_.size();
     const double limit =
         8.0 * (static_cast<double>(size_now) - 1) + kByteTrimSlackBits;
-    // The levels worth a try, last first: a step towards zero that costs
-    // little error and that the models (as coded) estimate takes the
-    // payload under its last byte; or the payload's only level of 1.
+    // The levels worth a try, last first, with their estimated gains: a
+    // level the dead zone rounded down, one step back up, if the models
+    // estimate its bits fit the payload's bytes (the gain: the error it
+    // removes); a step towards zero that costs little error, if the
+    // models estimate that it takes the payload under its last byte (the
+    // gain: a byte's worth less the error), or that drops the payload's
+    // only level (exact: no try needed).
     candidates_.clear();
+    const double bits_now = static_cast<double>(coded_bits_);
     for (int i = n - 1; i >= 0; --i) {
-      if (fill_level(i) != levels_[i]) {
-        const int64_t l = levels_[i];
-        const int64_t m = fill_level(i);
-        const int selector =
-            ResidualSelector(history_[i].last_magnitude,
-                             i > 0 ? LevelMagnitude(levels_[i - 1]) : 0);
-        const IntegerContext& ctx = ResidualContext(models_, layout_, i);
-        const double extra =
-            EstimateIntegerBits(ctx, selector, static_cast<int32_t>(m)) -
-            EstimateIntegerBits(ctx, selector, static_cast<int32_t>(l));
-        if (static_cast<double>(coded_bits_) + extra <=
+      if (const int64_t m = fill_level(i); m != levels_[i]) {
+        if (bits_now + extra_bits(i, m) <=
             8.0 * static_cast<double>(size_now) + kByteFillSlackBits) {
-          const double t = unit_targets_[i];
-          candidates_.push_back({i, m, (t - l) * (t - l) - (t - m) * (t - m)});
+          candidates_.push_back({i, m, -step_error(i, m)});
         }
         continue;
       }
       if (levels_[i] == 0 || trim_error(i) >= kByteTrimLambda * 8) continue;
-      const int64_t l = levels_[i];
-      const int64_t m = l > 0 ? l - 1 : l + 1;
+      const int64_t m = towards_zero(i);
       if (m == 0 && level_sum == 1) {
         candidates_.push_back(
             {i, m, kByteTrimLambda * paid(size_now) - trim_error(i)});
-        continue;
-      }
-      const int selector =
-          ResidualSelector(history_[i].last_magnitude,
-                           i > 0 ? LevelMagnitude(levels_[i - 1]) : 0);
-      const IntegerContext& ctx = ResidualContext(models_, layout_, i);
-      const double saving =
-          EstimateIntegerBits(ctx, selector, static_cast<int32_t>(l)) -
-          EstimateIntegerBits(ctx, selector, static_cast<int32_t>(m));
-      if (static_cast<double>(coded_bits_) - saving <= limit) {
+      } else if (bits_now + extra_bits(i, m) <= limit) {
         candidates_.push_back({i, m, kByteTrimLambda * 8 - trim_error(i)});
       }
     }
@@ -328,11 +324,9 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
         levels_[i] = l;
         UndoModels(journal_, mark, &trial_redo_);
       }
-      const double t = unit_targets_[i];
-      const double error = (t - m) * (t - m) - (t - l) * (t - l);
       const double gain =
           kByteTrimLambda * (paid(size_now) - paid(trial_bytes_.size())) -
-          error;
+          step_error(i, m);
       if (gain > best_gain) {
         best_gain = gain;
         best = i;
