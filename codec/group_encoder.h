@@ -22,7 +22,6 @@
 #include <array>
 #include <memory>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "codec/group_coder_shared.h"
@@ -45,12 +44,14 @@ class GroupEncoder {
   GroupEncoder& operator=(const GroupEncoder&) = default;
 
   const GroupLayout& layout() const { return layout_; }
-  // Low delay: whether predicted payloads may give up a little error to
-  // end a byte shorter (the byte trim in the .cc; on by default). The rate
-  // control turns it off in a second that would fall short of its budget
-  // anyway: the bundled clip at 24 Hz and 750 bit/s, in a second opening
-  // with an intra packet of 37 % of the budget and a still half second,
-  // ended 27.5 % under with it on (18.9 % before the trim).
+  // Low delay: whether predicted payloads may have a level or two moved
+  // one step, to end a byte shorter for a little error or to fill the bits
+  // their last byte pays for anyway with less error (the byte trim in the
+  // .cc; on by default). The stream encoder turns it off in a second on
+  // course to fall short of its budget anyway (kByteTrimCourse): the
+  // bundled clip at 24 Hz and 750 bit/s, in a second opening with an intra
+  // packet of 37 % of the budget and a still half second, ended 27.5 %
+  // under with it on (18.9 % before the trim).
   void set_byte_trim(bool on) { byte_trim_ = on; }
 
   // Low-delay and lossless modes: codes the group's channels of `frame` (a
@@ -107,9 +108,9 @@ class GroupEncoder {
   std::vector<uint8_t> bytes_;
   std::vector<uint8_t> trial_bytes_;  // low delay: a byte trim's try
   uint64_t coded_bits_ = 0;  // CodeLevels: the coder's bits before its flush
+  bool byte_trim_ = true;
   // Low delay: the models coding a payload changed (for trials to undo),
   // and the states to go forward to after the tries of a byte trim.
-  bool byte_trim_ = true;
   ModelJournal journal_, coded_redo_, trial_redo_, best_redo_;
   std::vector<uint8_t> best_bytes_;
   // A byte trim's try: level `index` at `level`, its estimated gain.

@@ -27,6 +27,7 @@ namespace {
 // 0 of 135; 10, 15 Hz 1.246 / 1.233, 2 / 2 of 81, 2 / 2 of 1054 seconds
 // outside 25 % (all other sets 0 seconds outside).
 constexpr double kByteTrimCourse = 0.9;
+
 // The longest block EncoderConfig::block_duration_s allows.
 int MaxBlockFrames(double sample_rate_hz, double block_duration_s) {
   return std::max(4, static_cast<int>(
