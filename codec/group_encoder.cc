@@ -387,7 +387,11 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
       bytes_.clear();
     }
   }
+  // Nothing of this frame's tries is kept: the entries point into models_,
+  // which a copy of this encoder (a trial) does not share.
   journal_.clear();
+  coded_redo_.clear();
+  best_redo_.clear();
   payload->assign(bytes_.begin(), bytes_.end());
   LowDelayResiduals(layout_, joints_, levels_.data(), any ? coded_step_ : 0,
                     intra, residuals_.data());
