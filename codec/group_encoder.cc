@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <optional>
 
 #include "codec/integer_encoder.h"
 #include "codec/range_encoder.h"
@@ -311,7 +310,9 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     uint64_t best_bits = coded_bits_;
     coded_redo_.clear();
     int64_t best_level = 0;
-    for (const auto& [i, m, estimate] : candidates_) {
+    for (const ByteTry& t : candidates_) {
+      const int i = t.index;
+      const int64_t m = t.level;
       const size_t mark = points_[i].journal;
       UndoModels(journal_, mark, &coded_redo_);
       const int64_t l = levels_[i];
