@@ -285,9 +285,9 @@ namespace mocast::codec {
 // The channels of one group and how to quantize them.
 struct GroupLayout {
   motion::JointGroup group = motion::JointGroup::kRootTorso;
-  std::vector<int> channels;   // frame indices, ascending
-  std::vector<bool> rotation;  // per channel of `channels`
-  int rotations = 0;           // how many of them are rotations
+  std::vector<int> channels;      // frame indices, ascending
+  std::vector<uint8_t> rotation;  // per channel of `channels`: 1 if a rotation
+  int rotations = 0;              // how many of them are rotations
   // What an intra value is coded relative to, per channel: for a
   // translation, its joint's offset along the channel's axis (files that
   // give every joint position channels hold them at the offset); 0 for a
