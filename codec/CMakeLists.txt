@@ -27,11 +27,13 @@ target_compile_options(mocast_codec PRIVATE -ffp-contract=off)
 # type asks for -O2 (RelWithDebInfo, the README's build); still no
 # fast-math, so the same bytes (the golden files pass). The bench clip at
 # 16 kbit/s, one pass (codec_speed under callgrind, instructions), -O2 ->
-# -O3: low-delay encode 130.4 M -> 110.5 M, decode 46.0 M -> 39.2 M; block
-# encode 158.8 M -> 142.8 M; lossless encode 90.6 M -> 73.5 M. Timed,
-# eight interleaved runs each (M channel-samples/s, median): low-delay
-# encode 5.28 -> 6.27, block encode 5.77 -> 6.37 (the -O2 build's slowest
-# run 4.85, under the target of 5). Sanitizer and fuzz builds keep theirs.
+# -O3 (with GroupLayout::rotation as bytes, 1.5 % of low-delay encoding,
+# in the same commit): low-delay encode 130.4 M -> 110.5 M, decode 46.0 M
+# -> 39.2 M; block encode 158.8 M -> 142.8 M; lossless encode 90.6 M ->
+# 73.5 M. Timed, eight interleaved runs each (M channel-samples/s,
+# median): low-delay encode 5.28 -> 6.27, block encode 5.77 -> 6.37 (the
+# -O2 build's slowest run 4.85, under the target of 5). Sanitizer and fuzz
+# builds keep their own flags.
 if(NOT MOCAST_SANITIZE AND NOT MOCAST_FUZZ)
   target_compile_options(mocast_codec PRIVATE $<$<CONFIG:RelWithDebInfo>:-O3>)
 endif()
