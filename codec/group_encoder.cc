@@ -498,7 +498,12 @@ void GroupEncoder::EncodeLossless(const double* frame, bool intra,
       lossless_prev_[i] = o;
       recon[c] = static_cast<double>(v);
     }
-    enc.Finish();
+    // An intra frame of +0.0 values (the deltas' start) in a group of under
+    // 8 channels codes under 8 bits, all zero: a stream of no bytes, which
+    // a packet would take for "not sent" (cmu_01_01's neck_head did that,
+    // and failed to decode). Low delay and block code 8 bits of step index
+    // first at an intra frame: their streams always keep a byte.
+    enc.FinishAtLeastOneByte();
   } else {
     for (int i = 0; i < n; ++i) {
       recon[layout_.channels[i]] =

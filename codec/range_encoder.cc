@@ -86,6 +86,14 @@ size_t RangeEncoder::Finish() {
   return size;
 }
 
+size_t RangeEncoder::FinishAtLeastOneByte() {
+  const size_t size = Finish();
+  if (size > 0) return size;
+  out_->push_back(0);
+  Reset(out_);  // a next stream starts after the byte
+  return 1;
+}
+
 uint64_t RangeEncoder::BitsSoFar() const {
   // 8 bits per byte shifted out of the window, plus the bits the window has
   // consumed (32 - log2(range)).

@@ -184,6 +184,11 @@ class RangeEncoder {
   // one (the decoder of each stream must be given exactly that stream's
   // bytes).
   size_t Finish();
+  // Finish(), but a stream whose bytes would all be dropped (every symbol
+  // at the bottom of its interval) is written as one zero byte, which its
+  // decoder reads the same: for a group payload, since a packet takes an
+  // empty payload for a group that sent nothing. Returns the size, >= 1.
+  size_t FinishAtLeastOneByte();
 
   // Bytes of the current stream appended to *out so far (some more may be
   // held back waiting for a carry; Finish() writes them).

@@ -109,6 +109,32 @@ TEST(RangeCoderTest, EmptyStreamIsZeroBytesAndDecodesAsZeros) {
   EXPECT_FALSE(dec2.ok());
 }
 
+// A group payload must not be empty (a packet takes that for "not sent"):
+// a stream that flushes to nothing (under 8 bits, all at the bottom of the
+// interval: six zeros of a fresh model) is one zero byte, read the same.
+TEST(RangeCoderTest, AtLeastOneByteMakesAZeroOfAnEmptyStream) {
+  std::vector<uint8_t> out;
+  RangeEncoder enc(&out);
+  AdaptiveBit model;
+  for (int i = 0; i < 6; ++i) enc.EncodeBit(model, 0);
+  EXPECT_EQ(enc.FinishAtLeastOneByte(), 1u);
+  EXPECT_THAT(out, ElementsAre(0x00));
+  // Finish alone writes nothing for the same symbols.
+  std::vector<uint8_t> plain;
+  RangeEncoder enc2(&plain);
+  AdaptiveBit model2;
+  for (int i = 0; i < 6; ++i) enc2.EncodeBit(model2, 0);
+  EXPECT_EQ(enc2.Finish(), 0u);
+  RangeDecoder dec(out);
+  AdaptiveBit decoded;
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(dec.DecodeBit(decoded), 0);
+  EXPECT_TRUE(dec.ok());
+  // A next stream starts after the byte; one that has bytes keeps them.
+  enc.EncodeBypass(0xA5, 8);
+  EXPECT_EQ(enc.FinishAtLeastOneByte(), 1u);
+  EXPECT_THAT(out, ElementsAre(0x00, 0xA5));
+}
+
 TEST(RangeCoderTest, BypassBitsByHand) {
   // One bit 1: range 2^32-1 -> 2^31-1, low = 2^31-1; the shortest value in
   // [low, low + range) is 0x80000000: one byte 0x80 after trimming zeros.

@@ -162,6 +162,20 @@ void ExpectFloat32BitForBit(const motion::Clip& clip,
   }
 }
 
+// Every development clip back bit for bit (cmu_01_01 failed to decode
+// before lossless intra payloads kept at least a byte: see
+// AnIntraPayloadOfZerosIsSent).
+TEST(StreamCodecTest, LosslessOnEveryDevelopmentClip) {
+  const std::vector<std::string> clips = DevelopmentClips();
+  if (clips.empty()) GTEST_SKIP() << MOCAST_DEV_BVH_DIR " is absent";
+  for (const std::string& path : clips) {
+    SCOPED_TRACE(path);
+    const motion::Clip clip = motion::ReadBvhFile(path).value();
+    ExpectFloat32BitForBit(
+        clip, Decode(Encode(clip, Config(CodecMode::kLossless, 0))));
+  }
+}
+
 TEST(StreamCodecTest, LosslessReturnsFloat32BitForBit) {
   const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
   const Encoded e = Encode(clip, Config(CodecMode::kLossless, 0));
@@ -1117,6 +1131,44 @@ TEST(StreamCodecTest, PositionChannelsAtTheOffsetCostNextToNothing) {
 
 // Constant quality: a fixed quantizer needs no target, every packet uses it
 // (a finer one spends more and errs less), and nothing warns about a rate.
+// A group whose channels are all +0.0 codes a lossless intra payload of
+// zero deltas from +0.0, under 8 bits of zeros for a group of under 8
+// channels: a stream of no bytes, which the packet must still carry (an
+// empty payload at an intra frame is a lost group). cmu_01_01's neck_head
+// is all zero in its first frame; lossless mode failed to decode it. Low
+// delay and block, whose intra payloads start with 8 bits of step index,
+// at index 0 (those bits zero) too.
+TEST(StreamCodecTest, AnIntraPayloadOfZerosIsSent) {
+  motion::Clip clip = BundledClip();
+  int zeroed = -1;
+  for (motion::JointGroup g : motion::kAllJointGroups) {
+    const std::vector<int>& channels = clip.skeleton.group_channels(g);
+    bool rotations = !channels.empty();
+    for (int c : channels) {
+      rotations =
+          rotations && motion::IsRotation(clip.skeleton.channel(c).type);
+    }
+    if (!rotations) continue;
+    for (int c : channels) clip.frames.col(c).setZero();
+    zeroed = static_cast<int>(g);
+    break;
+  }
+  ASSERT_GE(zeroed, 0) << "no group of rotations only";
+  for (CodecMode mode :
+       {CodecMode::kLossless, CodecMode::kLowDelay, CodecMode::kBlock}) {
+    EncoderConfig c = Config(mode, 0);
+    if (mode != CodecMode::kLossless) c.fixed_step_index = 0;
+    const Encoded e = Encode(clip, c);
+    ASSERT_FALSE(e.packets.empty());
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction)) << CodecModeName(mode);
+    // The zero group's payload in the first (intra) packet: one zero byte.
+    const absl::StatusOr<PacketView> first =
+        ParsePacket(AsBytes(e.packets[0].bytes));
+    ASSERT_TRUE(first.ok()) << first.status();
+    EXPECT_EQ(first->payloads[zeroed].size(), 1u) << CodecModeName(mode);
+  }
+}
+
 TEST(StreamCodecTest, FixedQuantizerNeedsNoTarget) {
   const motion::Clip clip = BundledClip();
   for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
