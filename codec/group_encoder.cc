@@ -88,6 +88,18 @@ constexpr int kByteTrimRounds = 2;
 constexpr double kByteTrimSlackBits = 4;
 constexpr double kByteFillSlackBits = 8;
 constexpr size_t kByteTries = 3;
+// Only payloads of up to kByteTrimMaxBytes are trimmed: a try codes the
+// payload again from its level on, so its cost grows with the payload,
+// while what it can win stays one byte. At 16 kbit/s on a 30 Hz clip of 132
+// channels (bandai-namco dance, codec_speed under callgrind, low-delay
+// encode instructions per pass) 576 M with every payload, 493 M up to 12
+// bytes, 302 M up to 8, 270 M up to 6; codec_rd --quick low-delay / P at
+// 35 / 45 / 55 dB, 30 Hz: 1.069 / 1.127 / 1.125 with every payload, 1.069 /
+// 1.128 / 1.126 up to 12 bytes, 1.065 / 1.131 / 1.131 up to 8, 1.068 /
+// 1.139 / 1.140 up to 6 (native 1.092, 1.092, 1.095, 1.103 at 45 dB).
+// Trying only the last 8 or 16 levels of every payload instead cost more
+// rate: 1.149 and 1.141 at 45 dB.
+constexpr size_t kByteTrimMaxBytes = 8;
 
 // The level of a magnitude `a` in steps.
 int64_t QuantizeMagnitude(double a, double dead_zone) {
@@ -256,6 +268,7 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     coded_step_ = step_before;
   };
   if (any) CodeLevels(intra, step_index, &bytes_, journal, trim);
+  trim = trim && bytes_.size() <= kByteTrimMaxBytes;
   for (int round = 0; trim && round < kByteTrimRounds; ++round) {
     // Bits as they are paid: whole bytes, and a length nibble if any.
     auto paid = [](size_t bytes) {
