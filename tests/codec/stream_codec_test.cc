@@ -1129,8 +1129,6 @@ TEST(StreamCodecTest, PositionChannelsAtTheOffsetCostNextToNothing) {
   }
 }
 
-// Constant quality: a fixed quantizer needs no target, every packet uses it
-// (a finer one spends more and errs less), and nothing warns about a rate.
 // A group whose channels are all +0.0 codes a lossless intra payload of
 // zero deltas from +0.0, under 8 bits of zeros for a group of under 8
 // channels: a stream of no bytes, which the packet must still carry (an
@@ -1169,6 +1167,8 @@ TEST(StreamCodecTest, AnIntraPayloadOfZerosIsSent) {
   }
 }
 
+// Constant quality: a fixed quantizer needs no target, every packet uses it
+// (a finer one spends more and errs less), and nothing warns about a rate.
 TEST(StreamCodecTest, FixedQuantizerNeedsNoTarget) {
   const motion::Clip clip = BundledClip();
   for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
