@@ -468,7 +468,7 @@ void GroupEncoder::CodeLevelsOn(RangeEncoder& enc, bool intra, int first,
     previous = LevelMagnitude(levels_[i]);
   }
   coded_bits_ = enc.BitsSoFar();
-  enc.Finish();
+  enc.FinishAtLeastOneByte();
 }
 
 void GroupEncoder::EncodeLossless(const double* frame, bool intra,
@@ -512,10 +512,8 @@ void GroupEncoder::EncodeLossless(const double* frame, bool intra,
       recon[c] = static_cast<double>(v);
     }
     // An intra frame of +0.0 values (the deltas' start) in a group of under
-    // 8 channels codes under 8 bits, all zero: a stream of no bytes, which
-    // a packet would take for "not sent" (cmu_01_01's neck_head did that,
-    // and failed to decode). Low delay and block code 8 bits of step index
-    // first at an intra frame: their streams always keep a byte.
+    // 8 channels codes under 8 zero bits: without the byte, no payload
+    // (cmu_01_01's neck_head, whose lossless files failed to decode).
     enc.FinishAtLeastOneByte();
   } else {
     for (int i = 0; i < n; ++i) {
@@ -727,7 +725,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
         previous = LevelMagnitude(out.coefficients[k]);
       }
     }
-    enc.Finish();
+    enc.FinishAtLeastOneByte();
   }
   payload->assign(bytes_.begin(), bytes_.end());
   // A size-only trial: the caller discards this encoder.

@@ -184,10 +184,13 @@ class RangeEncoder {
   // one (the decoder of each stream must be given exactly that stream's
   // bytes).
   size_t Finish();
-  // Finish(), but a stream whose bytes would all be dropped (every symbol
-  // at the bottom of its interval) is written as one zero byte, which its
-  // decoder reads the same: for a group payload, since a packet takes an
-  // empty payload for a group that sent nothing. Returns the size, >= 1.
+  // Finish(), but a stream whose bytes would all be dropped (under 8 bits,
+  // every symbol at the bottom of its interval) is written as one zero
+  // byte, which its decoder reads the same. Every group payload ends so,
+  // since a packet takes an empty payload for a group that sent nothing
+  // (low-delay and block intra payloads open with 8 bits of step index and
+  // keep a byte anyway; a lossless one of zeros did not). Returns the size,
+  // >= 1.
   size_t FinishAtLeastOneByte();
 
   // Bytes of the current stream appended to *out so far (some more may be
