@@ -87,6 +87,31 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
   s.vpsnr_db = q.stream.rotation.vpsnr_db.value_or(kInf);
   s.translation_psnr_db = q.stream.translation.psnr_db.value_or(kInf);
   s.translation_vpsnr_db = q.stream.translation.vpsnr_db.value_or(kInf);
+  std::vector<int> coded_rotations;
+  bool left_out = false;
+  for (motion::JointGroup g : motion::kAllJointGroups) {
+    const std::vector<int>& channels = clip.skeleton.group_channels(g);
+    if (!codec::HasGroup(config.groups, g)) {
+      left_out |= !channels.empty();
+      continue;
+    }
+    if (channels.empty()) continue;
+    absl::StrAppend(&s.coded_groups, s.coded_groups.empty() ? "" : ",",
+                    motion::JointGroupName(g));
+    for (int c : channels) {
+      if (motion::IsRotation(clip.skeleton.channel(c).type)) {
+        coded_rotations.push_back(c);
+      }
+    }
+  }
+  if (left_out) {
+    const metrics::PooledErrors coded =
+        metrics::PoolDofErrors(q.dofs, coded_rotations);
+    s.coded_psnr_db = coded.psnr_db.value_or(kInf);
+    s.coded_vpsnr_db = coded.vpsnr_db.value_or(kInf);
+  } else {
+    s.coded_groups.clear();
+  }
   return s;
 }
 
@@ -148,7 +173,8 @@ void AddEncodeCommand(CLI::App& app) {
   cmd->add_option("--groups", groups,
                   "Comma-separated joint groups to code (root_torso, "
                   "neck_head, left_arm, left_hand, right_arm, right_hand, "
-                  "left_leg, right_leg) or all")
+                  "left_leg, right_leg) or all. The others decode as 0; the "
+                  "quality of the coded groups alone is printed too")
       ->capture_default_str();
   cmd->add_option("--group-rates", group_rates,
                   "Per-group targets instead of --rate (lossy modes): "
@@ -208,6 +234,12 @@ void AddEncodeCommand(CLI::App& app) {
         static_cast<long long>(s->empty_packets),
         static_cast<long long>(s->file_bytes), s->bps_after_1s, s->psnr_db,
         s->vpsnr_db, s->translation_psnr_db, s->translation_vpsnr_db);
+    if (!s->coded_groups.empty()) {
+      std::printf(
+          "coded groups (%s): PSNR %.2f dB   VPSNR %.2f dB (rotations; the "
+          "stream measures above count the groups left out, decoded as 0)\n",
+          s->coded_groups.c_str(), s->coded_psnr_db, s->coded_vpsnr_db);
+    }
   });
 }
 

@@ -27,6 +27,13 @@ struct EncodeSummary {
   double vpsnr_db = 0;
   double translation_psnr_db = 0;
   double translation_vpsnr_db = 0;
+  // When config.groups leaves out a group that has channels (those decode
+  // as 0, so the stream measures above count them as errors): the rotation
+  // PSNR and VPSNR pooled over the coded groups' DOFs alone, and their
+  // names. Empty names otherwise.
+  std::string coded_groups;
+  double coded_psnr_db = 0;
+  double coded_vpsnr_db = 0;
   std::string rate_warning;
 };
 

@@ -12,6 +12,7 @@
 #include "codec/byte_io.h"
 #include "codec/mcs_file.h"
 #include "gtest/gtest.h"
+#include "metrics/clip_quality.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
 
@@ -58,6 +59,44 @@ TEST(EncodeClipToFileTest, TheMeanOfAShortClipLandsOnTheTarget) {
   // The summary `mocast encode` prints measures the same.
   EXPECT_NEAR(summary->bps_after_1s, after_first / (33 / 30.0), 1e-9);
   EXPECT_EQ(summary->empty_packets, empties);
+}
+
+// With groups left out (decoded as 0, so the stream measures count them as
+// errors), the summary also gives the quality of the coded groups alone.
+TEST(EncodeClipToFileTest, ASubsetOfGroupsGetsTheQualityOfTheCodedGroups) {
+  const motion::Clip clip =
+      motion::ReadBvhFile(std::string(MOCAST_TEST_DATA_DIR) +
+                          "/cmu-max_131_01.bvh")
+          .value();
+  codec::EncoderConfig config;
+  config.mode = codec::CodecMode::kLowDelay;
+  config.target_bps = 3000;
+  config.groups = codec::GroupBit(motion::JointGroup::kLeftArm);
+  const std::string path =
+      absl::StrCat(::testing::TempDir(), "/mocast_subset_", getpid(), ".mcs");
+  absl::StatusOr<EncodeSummary> summary = EncodeClipToFile(clip, config, path);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  absl::Status damage;
+  absl::StatusOr<motion::Clip> decoded = DecodeFile(path, &damage);
+  std::remove(path.c_str());
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  ASSERT_TRUE(damage.ok()) << damage;
+  const metrics::ClipQuality q =
+      metrics::MeasureClipQuality(clip, *decoded).value();
+  const metrics::PooledErrors& arm =
+      q.group(motion::JointGroup::kLeftArm).rotation;
+  ASSERT_TRUE(arm.psnr_db.has_value() && arm.vpsnr_db.has_value());
+  EXPECT_EQ(summary->coded_groups, "left_arm");
+  EXPECT_DOUBLE_EQ(summary->coded_psnr_db, *arm.psnr_db);
+  EXPECT_DOUBLE_EQ(summary->coded_vpsnr_db, *arm.vpsnr_db);
+  EXPECT_DOUBLE_EQ(summary->vpsnr_db, *q.stream.rotation.vpsnr_db);
+  EXPECT_GT(summary->coded_vpsnr_db, summary->vpsnr_db + 10);
+
+  config.groups = codec::kAllGroups;
+  summary = EncodeClipToFile(clip, config, path);
+  std::remove(path.c_str());
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->coded_groups, "");
 }
 
 }  // namespace
