@@ -146,17 +146,6 @@ void Stream::End(const absl::Status& status) {
   version_->fetch_add(1);
 }
 
-void Stream::Abort(const absl::Status& status) {
-  std::vector<std::shared_ptr<Tier>> tiers;
-  {
-    absl::MutexLock lock(&mu_);
-    if (!end_status_.has_value()) end_status_ = status;
-    tiers = tiers_;
-  }
-  for (const auto& tier : tiers) tier->AbortSubscribers(status);
-  version_->fetch_add(1);
-}
-
 bool Stream::ended() const {
   absl::MutexLock lock(&mu_);
   return end_status_.has_value();

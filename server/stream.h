@@ -70,11 +70,11 @@ class Stream {
   absl::Status AddSubscriber(const std::shared_ptr<Subscriber>& subscriber);
 
   // Ends the stream: every subscriber gets its queued messages, then
-  // `status`. Abort() drops the queued messages. Later calls do nothing.
+  // `status` (a subscriber that cancels drops its queue). Later calls do
+  // nothing.
   void End(const absl::Status& status);
-  void Abort(const absl::Status& status);
   bool ended() const;
-  // The status End() or Abort() gave; nullopt while live.
+  // The status End() gave; nullopt while live.
   std::optional<absl::Status> end_status() const;
 
   StreamStats Stats() const;

@@ -125,7 +125,11 @@ void StreamHub::Shutdown() {
     streams.swap(streams_);
     waiting.swap(waiting_);
   }
-  for (const auto& [name, stream] : streams) stream->Abort(ShutDownError());
+  // Each subscriber gets what is queued for it, then UNAVAILABLE (the gRPC
+  // server's grace period bounds the wait for a slow one): dropping the
+  // queues lost the last packets of subscribers that were behind (mocastd's
+  // SIGTERM test, on a loaded machine: 89 of 100).
+  for (const auto& [name, stream] : streams) stream->End(ShutDownError());
   for (const auto& [name, subscriber] : waiting) {
     subscriber->Abort(ShutDownError());
   }

@@ -64,7 +64,8 @@ class StreamHub {
   // Every live stream, by name.
   std::vector<std::shared_ptr<Stream>> Streams() const;
 
-  // Ends every stream and waiting subscription with UNAVAILABLE; later
+  // Ends every stream with UNAVAILABLE after each subscriber's queued
+  // messages (Stream::End), and every waiting subscription; later
   // publishers and subscribers get UNAVAILABLE. Idempotent.
   void Shutdown();
   bool shut_down() const;

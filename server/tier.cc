@@ -218,15 +218,6 @@ void Tier::EndSubscribers(const absl::Status& status) {
   for (const Member& member : members) member.subscriber->End(status);
 }
 
-void Tier::AbortSubscribers(const absl::Status& status) {
-  std::vector<Member> members;
-  {
-    absl::MutexLock lock(&mu_);
-    members = members_;
-  }
-  for (const Member& member : members) member.subscriber->Abort(status);
-}
-
 TierStats Tier::Stats() const {
   TierStats stats;
   stats.bitrate_bps = bitrate_bps_;

@@ -83,9 +83,8 @@ class Tier : public std::enable_shared_from_this<Tier> {
   bool AddSubscriber(std::shared_ptr<Subscriber> subscriber,
                      codec::GroupMask groups, DeliveryFormat format);
   void RemoveSubscriber(const Subscriber* subscriber);
-  // End() or Abort() every subscriber (server/subscriber.h).
+  // End() every subscriber (server/subscriber.h).
   void EndSubscribers(const absl::Status& status);
-  void AbortSubscribers(const absl::Status& status);
 
   TierStats Stats() const;
 
