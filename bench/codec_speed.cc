@@ -73,9 +73,14 @@ struct Speed {
 absl::StatusOr<Speed> Measure(const motion::Clip& clip,
                               const codec::EncoderConfig& config,
                               double min_seconds) {
-  ASSIGN_OR_RETURN(
-      std::unique_ptr<codec::StreamEncoder> encoder,
-      codec::StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config));
+  // The first frame as the reference pose, as `mocast encode` gives it.
+  codec::EncoderConfig with_reference = config;
+  with_reference.reference_pose.assign(
+      clip.frames.row(0).data(),
+      clip.frames.row(0).data() + clip.num_channels());
+  ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
+                   codec::StreamEncoder::Create(
+                       clip.skeleton, clip.sample_rate_hz, with_reference));
   Speed speed;
   std::vector<std::string> packets;
   std::vector<codec::EncodedPacket> out;

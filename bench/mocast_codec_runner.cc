@@ -16,9 +16,17 @@ namespace mocast::bench {
 
 absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
                                         const codec::EncoderConfig& config) {
-  ASSIGN_OR_RETURN(
-      std::unique_ptr<codec::StreamEncoder> encoder,
-      codec::StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config));
+  // The stream's first frame as the reference pose, as `mocast encode` and
+  // `mocast ingest` give it: known when the stream starts.
+  codec::EncoderConfig with_reference = config;
+  if (with_reference.reference_pose.empty() && clip.num_frames() > 0) {
+    with_reference.reference_pose.assign(
+        clip.frames.row(0).data(),
+        clip.frames.row(0).data() + clip.num_channels());
+  }
+  ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
+                   codec::StreamEncoder::Create(
+                       clip.skeleton, clip.sample_rate_hz, with_reference));
   ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamDecoder> decoder,
                    codec::StreamDecoder::Create(encoder->header()));
   CodecRun run;

@@ -43,8 +43,9 @@ struct CodecRun {
   motion::Clip decoded;
 };
 
-// InvalidArgument for a bad config; Internal if the decoder's output differs
-// from the encoder's reconstruction.
+// Codes `clip` with `config`, its first frame the reference pose unless the
+// config gives one. InvalidArgument for a bad config; Internal if the
+// decoder's output differs from the encoder's reconstruction.
 absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
                                         const codec::EncoderConfig& config);
 

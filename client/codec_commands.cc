@@ -27,6 +27,13 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
   if (with_length.total_frames <= 0) {
     with_length.total_frames = clip.num_frames();
   }
+  // Intra frames are coded relative to the clip's first frame (sent once,
+  // in the header): EncoderConfig::reference_pose.
+  if (with_length.reference_pose.empty() && clip.num_frames() > 0) {
+    with_length.reference_pose.assign(
+        clip.frames.row(0).data(),
+        clip.frames.row(0).data() + clip.num_channels());
+  }
   ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
                    codec::StreamEncoder::Create(
                        clip.skeleton, clip.sample_rate_hz, with_length));

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "absl/strings/string_view.h"
 #include "motion/joint_group.h"
@@ -83,6 +84,17 @@ struct EncoderConfig {
   // what lands the mean (RateControllerTiming::drain_to_end).
   // Frames past it are still coded, as in a live stream's last second.
   int64_t total_frames = 0;
+  // What intra values are coded relative to, one value per channel (e.g.
+  // the stream's first frame, which `mocast encode` and the server's
+  // publishers give); empty: the rest pose (0 for rotations, the joint's
+  // offset for translations). Sent once in the stream header, as float32
+  // (the encoder rounds it so). A clip whose channels hold far from 0 (a
+  // rest pose unlike the capture's; a skeleton with still joints at
+  // nonzero angles) then pays for its pose once instead of in every intra
+  // frame: at a fixed step of 1 degree, 0.5 to 17.5 % fewer bits (7 % as
+  // the geometric mean) on the development clips at 30 Hz, VPSNR within
+  // 0.2 dB (bench/README.md, History 2026-12-21).
+  std::vector<double> reference_pose;
 };
 
 }  // namespace mocast::codec

@@ -346,14 +346,16 @@ float OrderedToFloat(uint32_t o) {
 namespace mocast::codec {
 
 GroupLayout::GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
-                         double translation_units_per_degree)
+                         double translation_units_per_degree,
+                         const std::vector<double>& reference_pose)
     : group(g), units_per_degree(translation_units_per_degree) {
   channels = skeleton.group_channels(g);
   for (int c : channels) {
     const motion::ChannelInfo& info = skeleton.channel(c);
     rotation.push_back(motion::IsRotation(info.type));
     if (rotation.back()) ++rotations;
-    intra_base.push_back(rotation.back()
+    intra_base.push_back(!reference_pose.empty() ? reference_pose[c]
+                         : rotation.back()
                              ? 0.0
                              : skeleton.joint(info.joint)
                                    .offset[motion::ChannelAxis(info.type)]);

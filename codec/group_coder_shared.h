@@ -288,10 +288,11 @@ struct GroupLayout {
   std::vector<int> channels;      // frame indices, ascending
   std::vector<uint8_t> rotation;  // per channel of `channels`: 1 if a rotation
   int rotations = 0;              // how many of them are rotations
-  // What an intra value is coded relative to, per channel: for a
-  // translation, its joint's offset along the channel's axis (files that
-  // give every joint position channels hold them at the offset); 0 for a
-  // rotation.
+  // What an intra value is coded relative to, per channel: the stream
+  // header's reference pose; without one, for a translation its joint's
+  // offset along the channel's axis (files that give every joint position
+  // channels hold them at the offset), 0 for a rotation. Rotations' intra
+  // values are the wrapped difference from it.
   std::vector<double> intra_base;
   double units_per_degree = 1;  // translation step scale
   // The first index (into `channels`) of each joint whose three rotation
@@ -301,8 +302,10 @@ struct GroupLayout {
   // Per channel: the index into `joints` of its joint, or -1.
   std::vector<int> joint_of;
 
+  // `reference_pose`: empty or one value per channel of the skeleton.
   GroupLayout(const motion::Skeleton& skeleton, motion::JointGroup g,
-              double translation_units_per_degree);
+              double translation_units_per_degree,
+              const std::vector<double>& reference_pose);
   int size() const { return static_cast<int>(channels.size()); }
   // The step of channel i (index into `channels`) at step index `index`.
   double Step(int i, int index) const {

@@ -55,7 +55,8 @@ bool Absurd(int64_t level, double step) {
 
 GroupDecoder::GroupDecoder(const StreamHeader& header, motion::JointGroup group)
     : layout_(header.skeleton, group,
-              TranslationUnitsPerDegree(header.skeleton)),
+              TranslationUnitsPerDegree(header.skeleton),
+              header.reference_pose),
       sample_rate_hz_(header.sample_rate_hz),
       mode_(header.mode),
       history_(layout_.size()),

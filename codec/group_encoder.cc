@@ -145,7 +145,8 @@ void EncodeStep(RangeEncoder& enc, GroupModels& models, bool intra,
 
 GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
     : layout_(header.skeleton, group,
-              TranslationUnitsPerDegree(header.skeleton)),
+              TranslationUnitsPerDegree(header.skeleton),
+              header.reference_pose),
       sample_rate_hz_(header.sample_rate_hz),
       mode_(header.mode),
       history_(layout_.size()),
@@ -186,8 +187,9 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, step_index);
     if (intra) {
+      const double base = layout_.intra_base[i];
       const double x =
-          rot ? motion::WrapAngle(frame[c]) : frame[c] - layout_.intra_base[i];
+          rot ? motion::WrappedDifference(frame[c], base) : frame[c] - base;
       levels_[i] = Quantize(x, step, 0.0);
     } else {
       const double p = predictions_[i] = history_[i].Predict(rot);
@@ -625,9 +627,17 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     out.coefficients.assign(m, 0);
     if (intra) {
       // The anchor's offset from the origin the block was prepared against.
+      // (A rotation's anchor is base + anchor * step up to a multiple of
+      // 360, which the unwrapped interior and the wrapped output ignore.)
       const double base = layout_.intra_base[i];
-      out.anchor = Quantize(prepared.origin[i] - base, step, 0.0);
-      shift_[i] = prepared.origin[i] - (base + out.anchor * step);
+      if (layout_.rotation[i]) {
+        const double d = motion::WrappedDifference(prepared.origin[i], base);
+        out.anchor = Quantize(d, step, 0.0);
+        shift_[i] = d - out.anchor * step;
+      } else {
+        out.anchor = Quantize(prepared.origin[i] - base, step, 0.0);
+        shift_[i] = prepared.origin[i] - (base + out.anchor * step);
+      }
       if (f == 1) continue;
     }
     out.key = Quantize(prepared.key_offset[i] + shift_[i], step * kKeyStepScale,

@@ -435,6 +435,9 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   if (frames <= 0) return;
   const int coded_at = index_;
   const int64_t first_frame = total_frames_;
+  // Whether the packet teaches the intra model (SetFirstIntraIsReference).
+  const bool intra_model =
+      intra && !(first_intra_is_reference_ && last_intra_frame_ < 0);
   if (intra) last_intra_frame_ = total_frames_;
   const bool warming_up = total_frames_ < sample_rate_hz_;
   total_bits_ += bits;
@@ -469,7 +472,7 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
     second_inter_model_ += inter_long_ * frames;
   }
 
-  if (intra) {
+  if (intra_model) {
     intra_bits_ = intra_bits_ < 0 ? bits : 0.5 * intra_bits_ + 0.5 * bits;
     if (inter_long_ < 0 && frames > 1) {
       inter_long_ = static_cast<double>(bits) / frames;

@@ -191,6 +191,15 @@ class RateController {
   // Accounts for one packet of `bits` covering `frames` frames.
   void Update(int64_t bits, int frames, bool intra);
 
+  // The stream's first frame is its reference pose (EncoderConfig::
+  // reference_pose), so the first intra packet codes almost nothing but
+  // the block or frame's motion: the model counts it as a predicted packet
+  // and learns the cost of intra packets from the second on. (Learned from
+  // the first, the model took the next intra packet for a fifth of its
+  // cost: the bundled clip cut to 2.1 s at 30 Hz and 3000 bit/s ended 5.2 %
+  // over the target after its first second.)
+  void SetFirstIntraIsReference() { first_intra_is_reference_ = true; }
+
   // The bits per frame the controller wants spent now (the target corrected
   // by the bucket), for encoders that can try several indices on a packet.
   double wanted_bits_per_frame() const { return wanted_bits_per_frame_; }
@@ -341,6 +350,7 @@ class RateController {
   bool sparse_rescale_ = false;
   double inter_long_ = -1;   // bits per predicted frame at index_
   double inter_gain_ = 6.0;  // index units per halving of inter_long_
+  bool first_intra_is_reference_ = false;
   double intra_bits_ = -1;
   int64_t total_bits_ = 0;
   int64_t bits_after_first_ = 0;  // of packets starting after the first 1 s

@@ -120,7 +120,28 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
     return absl::InvalidArgumentError(absl::StrCat(
         "target rate ", config.target_bps, " bit/s is not positive"));
   }
+  if (!config.reference_pose.empty()) {
+    if (config.reference_pose.size() !=
+        static_cast<size_t>(skeleton.num_channels())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("reference pose has ", config.reference_pose.size(),
+                       " values for ", skeleton.num_channels(), " channels"));
+    }
+    for (size_t c = 0; c < config.reference_pose.size(); ++c) {
+      const float v = static_cast<float>(config.reference_pose[c]);
+      if (!std::isfinite(v)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("reference pose value of ",
+                         skeleton.ChannelLabel(static_cast<int>(c)),
+                         " is not a finite float32"));
+      }
+    }
+  }
   StreamHeader header;
+  // As the header carries it: float32.
+  for (double v : config.reference_pose) {
+    header.reference_pose.push_back(static_cast<float>(v));
+  }
   header.skeleton = skeleton;
   header.sample_rate_hz = sample_rate_hz;
   header.mode = config.mode;
@@ -270,6 +291,18 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
       return absl::InvalidArgumentError(
           absl::StrCat("frame ", frames_in_, " channel ",
                        header_.skeleton.ChannelLabel(c), " is not finite"));
+    }
+  }
+  if (frames_in_ == 0 && !header_.reference_pose.empty()) {
+    bool is_reference = true;
+    for (int c = 0; c < channels; ++c) {
+      is_reference &= static_cast<float>(frame[c]) == header_.reference_pose[c];
+    }
+    if (is_reference) {
+      if (stream_rate_) stream_rate_->SetFirstIntraIsReference();
+      for (const std::unique_ptr<RateController>& rate : group_rate_) {
+        if (rate) rate->SetFirstIntraIsReference();
+      }
     }
   }
   CountMovingChannels(frame);

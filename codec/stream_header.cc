@@ -61,6 +61,10 @@ std::string SerializeStreamHeader(const StreamHeader& header) {
       for (int i = 0; i < 3; ++i) PutDouble(&out, (*joint.end_site)[i]);
     }
   }
+  PutFixed8(&out, header.reference_pose.empty() ? 0 : 1);
+  for (double v : header.reference_pose) {
+    PutFixed32(&out, std::bit_cast<uint32_t>(static_cast<float>(v)));
+  }
   return out;
 }
 
@@ -146,6 +150,18 @@ absl::StatusOr<StreamHeader> ParseStreamHeader(
         absl::StrCat("stream header: ", skeleton.status().message()));
   }
   h.skeleton = *std::move(skeleton);
+  ASSIGN_OR_RETURN(uint8_t has_reference, in.ReadFixed8());
+  if (has_reference > 1) return absl::DataLossError("bad reference-pose flag");
+  if (has_reference == 1) {
+    h.reference_pose.resize(h.skeleton.num_channels());
+    for (double& v : h.reference_pose) {
+      ASSIGN_OR_RETURN(uint32_t bits, in.ReadFixed32());
+      v = std::bit_cast<float>(bits);
+      if (!std::isfinite(v)) {
+        return absl::DataLossError("non-finite reference pose value");
+      }
+    }
+  }
   return h;
 }
 

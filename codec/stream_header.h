@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
@@ -17,7 +18,7 @@ namespace mocast::codec {
 // Bitstream version: a decoder rejects another major version and accepts
 // any minor version of its own major (minor versions only add what old
 // decoders may ignore).
-inline constexpr uint8_t kBitstreamMajorVersion = 9;
+inline constexpr uint8_t kBitstreamMajorVersion = 10;
 inline constexpr uint8_t kBitstreamMinorVersion = 0;
 
 struct StreamHeader {
@@ -26,6 +27,9 @@ struct StreamHeader {
   CodecMode mode = CodecMode::kLowDelay;
   int block_frames = 1;  // frames per packet in block mode; 1 otherwise
   GroupMask groups = kAllGroups;  // groups present in the stream
+  // What intra values are coded relative to, one per channel, each a
+  // float32 value; empty: the rest pose (EncoderConfig::reference_pose).
+  std::vector<double> reference_pose;
 };
 
 std::string SerializeStreamHeader(const StreamHeader& header);

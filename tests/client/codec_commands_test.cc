@@ -23,7 +23,9 @@ namespace {
 // tells the encoder (codec::EncoderConfig::total_frames): the bundled clip
 // cut to 2.1 s at 30 Hz, at 3000 bit/s in low-delay mode, spent 26 % over
 // the target after the first second without it (3796 bit/s: the intra packet at
-// 2 s opens a last second of 3 frames), 3012 with it.
+// 2 s opens a last second of 3 frames), 3012 with it; 3062 since the first
+// frame is the reference pose (the first intra packet nearly free, 3156
+// while the rate control learned intra packets' cost from it).
 TEST(EncodeClipToFileTest, TheMeanOfAShortClipLandsOnTheTarget) {
   motion::Clip clip =
       motion::Resample(motion::ReadBvhFile(std::string(MOCAST_TEST_DATA_DIR) +

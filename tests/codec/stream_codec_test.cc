@@ -1,5 +1,6 @@
 // Round trip, determinism, group subsets, intra start, rate accuracy, angle
 // wrapping and bad input for the stream encoder and decoder.
+#include <bit>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -118,6 +119,12 @@ EncoderConfig Config(CodecMode mode, double bps) {
   return c;
 }
 
+// The clip's first frame, as `mocast encode` gives it for the reference pose.
+std::vector<double> FirstFrame(const motion::Clip& clip) {
+  return std::vector<double>(clip.frames.row(0).data(),
+                             clip.frames.row(0).data() + clip.num_channels());
+}
+
 TEST(StreamCodecTest, DecoderEqualsEncoderReconstructionInEveryMode) {
   const motion::Clip clip = BundledClip();
   for (CodecMode mode :
@@ -136,11 +143,15 @@ TEST(StreamCodecTest, DeterministicOnEveryDevelopmentClip) {
   for (const std::string& path : clips) {
     const motion::Clip clip = motion::ReadBvhFile(path).value();
     for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
-      const Encoded e = Encode(clip, Config(mode, 8000));
+      // With the reference pose `mocast encode` gives (the rest pose is the
+      // bundled clips' tests').
+      EncoderConfig config = Config(mode, 8000);
+      config.reference_pose = FirstFrame(clip);
+      const Encoded e = Encode(clip, config);
       EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction))
           << path << " " << CodecModeName(mode);
       // Encoding twice gives the same bytes.
-      const Encoded again = Encode(clip, Config(mode, 8000));
+      const Encoded again = Encode(clip, config);
       ASSERT_EQ(again.packets.size(), e.packets.size());
       for (size_t i = 0; i < e.packets.size(); ++i) {
         ASSERT_EQ(again.packets[i].bytes, e.packets[i].bytes) << path;
@@ -1050,6 +1061,82 @@ TEST(StreamCodecTest, BadConfigsAreInvalidArgument) {
     EXPECT_EQ(e.status().code(), absl::StatusCode::kInvalidArgument) << index;
     EXPECT_THAT(e.status().message(), HasSubstr("quantizer index")) << index;
   }
+  // A reference pose of the wrong size, or not finite as float32.
+  for (int bad = 0; bad < 3; ++bad) {
+    c = EncoderConfig();
+    c.reference_pose = FirstFrame(clip);
+    if (bad == 0) c.reference_pose.pop_back();
+    if (bad == 1) c.reference_pose[5] = std::nan("");
+    if (bad == 2) c.reference_pose[7] = 1e39;  // beyond float32
+    const auto e = StreamEncoder::Create(clip.skeleton, 30, c);
+    EXPECT_EQ(e.status().code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_THAT(e.status().message(), HasSubstr("reference pose")) << bad;
+  }
+}
+
+// A pose held far from the rest pose (here every rotation 170 degrees off,
+// so that most of them wrap through +-180) costs every intra frame its
+// distance from 0, unless the header gives a reference pose to code intra
+// values from (their wrapped difference from it). Both decode to the
+// encoder's reconstruction, also from a later intra frame, and reconstruct
+// intra frames within half a step.
+TEST(StreamCodecTest, AReferencePoseCostsIntraFramesLess) {
+  motion::Clip clip = BundledClip();
+  for (int c = 0; c < clip.num_channels(); ++c) {
+    if (!motion::IsRotation(clip.skeleton.channel(c).type)) continue;
+    for (int f = 0; f < clip.num_frames(); ++f) {
+      clip.frames(f, c) = motion::WrapAngle(clip.frames(f, c) + 170);
+    }
+  }
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    size_t intra_bytes[2] = {0, 0};
+    size_t intra_packets[2] = {0, 0};
+    for (int with = 0; with < 2; ++with) {
+      EncoderConfig config = Config(mode, 0);
+      config.fixed_step_index = IndexForStep(1.0);
+      if (with) config.reference_pose = FirstFrame(clip);
+      const Encoded e = Encode(clip, config);
+      EXPECT_EQ(e.header.reference_pose.size(),
+                with ? static_cast<size_t>(clip.num_channels()) : 0u);
+      EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction))
+          << CodecModeName(mode) << " " << with;
+      std::vector<size_t> intra;
+      for (size_t i = 0; i < e.packets.size(); ++i) {
+        if (!e.packets[i].intra) continue;
+        intra.push_back(i);
+        intra_bytes[with] += e.packets[i].bytes.size();
+        const int64_t f = e.packets[i].first_frame;
+        for (int c = 0; c < clip.num_channels(); ++c) {
+          const double error = motion::WrappedDifference(e.reconstruction(f, c),
+                                                         clip.frames(f, c));
+          const double step = StepForIndex(config.fixed_step_index) *
+                              (motion::IsRotation(clip.skeleton.channel(c).type)
+                                   ? 1.0
+                                   : TranslationUnitsPerDegree(clip.skeleton));
+          ASSERT_LE(std::abs(error), 0.5 * step + 1e-9)
+              << CodecModeName(mode) << " " << with << " frame " << f << " "
+              << clip.skeleton.ChannelLabel(c);
+        }
+      }
+      ASSERT_GE(intra.size(), 3u);
+      intra_packets[with] = intra.size();
+      // From the second intra packet on, a fresh decoder gives the same.
+      const motion::FrameMatrix late = Decode(e, kAllGroups, intra[1]);
+      const int64_t from = e.packets[intra[1]].first_frame;
+      EXPECT_TRUE(BitEqual(late.bottomRows(late.rows() - from),
+                           e.reconstruction.bottomRows(late.rows() - from)))
+          << CodecModeName(mode) << " " << with;
+    }
+    // 8.3 s of the bundled clip (9 intra packets) at 1 degree: 1285 / 751
+    // intra bytes in low-delay mode, 5372 / 4855 in block mode (whose intra
+    // packets hold the interior of their block too): 59 and 57 bytes less
+    // per intra packet, about 5 bits per rotation channel.
+    ASSERT_EQ(intra_packets[0], intra_packets[1]);
+    EXPECT_GT(static_cast<double>(intra_bytes[0]) - intra_bytes[1],
+              40.0 * intra_packets[0])
+        << CodecModeName(mode) << " " << intra_bytes[0] << " "
+        << intra_bytes[1];
+  }
 }
 
 // The bundled clip as files that give every joint position channels write
@@ -1392,12 +1479,39 @@ TEST(StreamCodecTest, CorruptPacketsNeverCrash) {
 
 TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
-  auto encoder = StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz,
-                                       Config(CodecMode::kBlock, 4000))
-                     .value();
+  EncoderConfig config = Config(CodecMode::kBlock, 4000);
+  config.reference_pose = FirstFrame(clip);
+  config.reference_pose[0] = 0.1;  // not a float32: rounded to one
+  auto encoder =
+      StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config).value();
+  ASSERT_EQ(encoder->header().reference_pose.size(),
+            static_cast<size_t>(clip.num_channels()));
+  EXPECT_EQ(encoder->header().reference_pose[0], static_cast<float>(0.1));
   const std::string bytes = SerializeStreamHeader(encoder->header());
   absl::StatusOr<StreamHeader> h = ParseStreamHeader(AsBytes(bytes));
   ASSERT_TRUE(h.ok()) << h.status();
+  EXPECT_EQ(h->reference_pose, encoder->header().reference_pose);
+  // The reference pose is the header's end: a flag, then float32 values.
+  const size_t flag = bytes.size() - 4 * clip.num_channels() - 1;
+  EXPECT_EQ(bytes[flag], 1);
+  std::string bad_flag = bytes;
+  bad_flag[flag] = 2;
+  EXPECT_FALSE(ParseStreamHeader(AsBytes(bad_flag)).ok());
+  std::string nan = bytes;
+  const uint32_t nan_bits = std::bit_cast<uint32_t>(std::nanf(""));
+  for (int b = 0; b < 4; ++b) {
+    nan[flag + 1 + b] = static_cast<char>((nan_bits >> (8 * b)) & 0xFF);
+  }
+  EXPECT_THAT(std::string(ParseStreamHeader(AsBytes(nan)).status().message()),
+              HasSubstr("reference pose"));
+  // Without one, a 0 flag ends the header.
+  auto plain = StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz,
+                                     Config(CodecMode::kBlock, 4000))
+                   .value();
+  const std::string plain_bytes = SerializeStreamHeader(plain->header());
+  EXPECT_EQ(plain_bytes.back(), 0);
+  ASSERT_TRUE(ParseStreamHeader(AsBytes(plain_bytes)).ok());
+  EXPECT_TRUE(ParseStreamHeader(AsBytes(plain_bytes))->reference_pose.empty());
   EXPECT_TRUE(h->skeleton.SameLayout(clip.skeleton));
   EXPECT_EQ(h->mode, CodecMode::kBlock);
   EXPECT_EQ(h->block_frames, encoder->header().block_frames);
@@ -1405,7 +1519,8 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
     EXPECT_EQ(h->skeleton.joint_group(j), clip.skeleton.joint_group(j));
   }
-  // Unknown major versions: the next one, version 8 (a joint's block
+  // Unknown major versions: the next one, version 9 (intra values from the
+  // rest pose, no reference pose in the header), version 8 (a joint's block
   // interiors channel by channel), version 7 (its low-delay residuals
   // channel by channel), version 6 (position channels' intra values from 0),
   // version 5 (an undamped low-delay velocity), version 4 (mantissa bits one by
@@ -1413,7 +1528,7 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   // breaks ties differently) and version 1 (whose lossless payload codes
   // differently).
   EXPECT_EQ(static_cast<uint8_t>(bytes[4]), kBitstreamMajorVersion);
-  for (uint8_t major : {10, 8, 7, 6, 5, 4, 3, 2, 1}) {
+  for (uint8_t major : {11, 9, 8, 7, 6, 5, 4, 3, 2, 1}) {
     std::string other = bytes;
     other[4] = static_cast<char>(major);
     EXPECT_THAT(ParseStreamHeader(AsBytes(other)).status().message(),
@@ -1476,7 +1591,12 @@ TEST(GoldenTest, EncodedFilesAreStable) {
                  {"golden_block_4k.mcs", CodecMode::kBlock, 4000},
                  {"golden_lossless.mcs", CodecMode::kLossless, 0}};
   for (const Golden& g : goldens) {
-    const Encoded e = Encode(clip, Config(g.mode, g.bps));
+    EncoderConfig config = Config(g.mode, g.bps);
+    // The lossy files with a reference pose (as `mocast encode` writes
+    // them), the lossless one without.
+    if (g.mode != CodecMode::kLossless)
+      config.reference_pose = FirstFrame(clip);
+    const Encoded e = Encode(clip, config);
     const std::string bytes = WriteMcs(e.header, e.packets);
     const std::string path = std::string(MOCAST_TEST_DATA_DIR) + "/" + g.name;
     if (std::getenv("MOCAST_UPDATE_GOLDEN")) {

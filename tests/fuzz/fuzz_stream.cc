@@ -1,8 +1,9 @@
 // libFuzzer target for the stream decoders: the input is tried as a whole
 // .mcs file (ReadMcs + DecodeMcs) and as a sequence of packets, each
 // prefixed by one length byte, for a low-delay, a block and a lossless
-// stream of a small skeleton. Every outcome is fine except a crash, a hang
-// or a sanitizer report.
+// stream of a small skeleton, and a low-delay and a block stream with a
+// reference pose near +-180 degrees and far from the offsets. Every outcome is
+// fine except a crash, a hang or a sanitizer report.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -15,7 +16,7 @@ namespace {
 
 using mocast::codec::CodecMode;
 
-mocast::codec::StreamHeader MakeHeader(CodecMode mode) {
+mocast::codec::StreamHeader MakeHeader(CodecMode mode, bool reference = false) {
   std::vector<mocast::motion::Joint> joints(3);
   joints[0].name = "Hips";
   joints[0].channels = {mocast::motion::ChannelType::kXPosition,
@@ -35,6 +36,7 @@ mocast::codec::StreamHeader MakeHeader(CodecMode mode) {
   h.sample_rate_hz = 30;
   h.mode = mode;
   h.block_frames = mode == CodecMode::kBlock ? 8 : 1;
+  if (reference) h.reference_pose = {1e6, -3, 179.5, -179.9, 90, -90};
   return h;
 }
 
@@ -49,7 +51,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   static const mocast::codec::StreamHeader headers[] = {
       MakeHeader(CodecMode::kLowDelay), MakeHeader(CodecMode::kBlock),
-      MakeHeader(CodecMode::kLossless)};
+      MakeHeader(CodecMode::kLossless), MakeHeader(CodecMode::kLowDelay, true),
+      MakeHeader(CodecMode::kBlock, true)};
   for (const auto& header : headers) {
     auto decoder = mocast::codec::StreamDecoder::Create(header).value();
     mocast::motion::FrameMatrix frames;
