@@ -121,6 +121,11 @@ IngestResult RunIngest(FrameSource& source, const IngestOptions& options,
                             : std::numeric_limits<int64_t>::max();
   auto stop_requested = [&hooks] { return hooks.stop && hooks.stop(); };
 
+  // The first frame is taken before the header, which gives it as the
+  // stream's reference pose (what the codec codes intra frames relative
+  // to).
+  std::vector<double> values;
+  const bool have_first = limit > 0 && source.Next(&values);
   v1::PublishRequest request;
   {
     proto::StreamDescription description;
@@ -128,6 +133,7 @@ IngestResult RunIngest(FrameSource& source, const IngestOptions& options,
     description.skeleton = source.skeleton();
     description.sample_rate_hz = rate;
     description.tier_bitrates_bps = options.tier_bitrates_bps;
+    if (have_first) description.reference_pose = values;
     *request.mutable_header() = proto::StreamHeaderToProto(description);
   }
   bool stream_ok = writer.Write(request);
@@ -150,7 +156,6 @@ IngestResult RunIngest(FrameSource& source, const IngestOptions& options,
 
   request.Clear();
   v1::FrameBatch* batch = request.mutable_frames();
-  std::vector<double> values;
   auto flush = [&] {
     if (batch->frames_size() == 0 || !stream_ok) return;
     stream_ok = writer.Write(request);
@@ -162,7 +167,7 @@ IngestResult RunIngest(FrameSource& source, const IngestOptions& options,
   while (stream_ok && index < limit) {
     // The frame is taken first so that the end of a clip ends the call at
     // once, not one frame period later.
-    if (!source.Next(&values)) break;
+    if (index == 0 ? !have_first : !source.Next(&values)) break;
     const int64_t due_us =
         start_us + FrameDueOffsetMicros(index, rate, options.speed);
     // Wake for every progress report and poll `stop` while waiting.

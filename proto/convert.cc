@@ -203,6 +203,23 @@ absl::StatusOr<StreamDescription> StreamHeaderFromProto(
     }
     description.tier_bitrates_bps.push_back(bps);
   }
+  const int channels = description.skeleton.num_channels();
+  if (proto.reference_pose_size() != 0 &&
+      proto.reference_pose_size() != channels) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("stream \"", proto.stream(), "\": reference pose has ",
+                     proto.reference_pose_size(), " values, the skeleton has ",
+                     channels, " channels"));
+  }
+  for (int c = 0; c < proto.reference_pose_size(); ++c) {
+    const float v = proto.reference_pose(c);
+    if (!std::isfinite(v)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("stream \"", proto.stream(), "\": reference pose of ",
+                       description.skeleton.ChannelLabel(c), " is not finite"));
+    }
+    description.reference_pose.push_back(v);
+  }
   return description;
 }
 
@@ -213,6 +230,9 @@ v1::StreamHeader StreamHeaderToProto(const StreamDescription& description) {
   proto.set_sample_rate_hz(description.sample_rate_hz);
   for (double bps : description.tier_bitrates_bps) {
     proto.add_tier_bitrates_bps(bps);
+  }
+  for (double v : description.reference_pose) {
+    proto.add_reference_pose(static_cast<float>(v));
   }
   return proto;
 }

@@ -53,6 +53,9 @@ struct StreamDescription {
   double sample_rate_hz = 0;
   // The publisher's ladder in bit/s, as given; empty: the server default.
   std::vector<double> tier_bitrates_bps;
+  // What intra frames are coded relative to (codec::EncoderConfig::
+  // reference_pose): empty, or one finite float32 value per channel.
+  std::vector<double> reference_pose;
 };
 
 // InvalidArgument unless `name` has 1 to kMaxStreamNameLength characters,
@@ -60,7 +63,8 @@ struct StreamDescription {
 absl::Status ValidateStreamName(absl::string_view name);
 
 // Validates the name, the skeleton (SkeletonFromProto), the sample rate (in
-// (0, kMaxSampleRateHz]) and the ladder (every rate finite and positive).
+// (0, kMaxSampleRateHz]), the ladder (every rate finite and positive) and
+// the reference pose (empty, or one finite value per channel).
 // InvalidArgument naming the field otherwise.
 absl::StatusOr<StreamDescription> StreamHeaderFromProto(
     const v1::StreamHeader& proto);

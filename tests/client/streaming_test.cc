@@ -284,6 +284,12 @@ TEST(RunIngestTest, RealTimePacingStampsAndReports) {
 
   const std::vector<v1::Frame> frames = WrittenFrames(writer);
   ASSERT_EQ(frames.size(), 4u);
+  // The header gives the first frame as the reference pose, and that frame
+  // is still sent, first.
+  ASSERT_EQ(header.reference_pose_size(), 4);
+  for (int c = 0; c < 4; ++c) {
+    EXPECT_EQ(header.reference_pose(c), frames[0].values(c)) << c;
+  }
   for (int n = 0; n < 4; ++n) {
     EXPECT_EQ(frames[n].sequence(), static_cast<uint64_t>(n));
     EXPECT_EQ(frames[n].capture_time_us(), kStart + n * 500'000);

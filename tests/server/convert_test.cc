@@ -168,6 +168,8 @@ TEST(ConvertTest, StreamHeadersAreValidatedAndRoundTrip) {
   description.skeleton = SmallSkeleton();
   description.sample_rate_hz = 2000;
   description.tier_bitrates_bps = {1000, 8000};
+  description.reference_pose.assign(description.skeleton.num_channels(), 0.0);
+  description.reference_pose[0] = 0.1;  // sent as float32
   const v1::StreamHeader proto = StreamHeaderToProto(description);
   EXPECT_EQ(proto.stream(), "studio");
   EXPECT_EQ(proto.sample_rate_hz(), 2000);
@@ -178,6 +180,26 @@ TEST(ConvertTest, StreamHeadersAreValidatedAndRoundTrip) {
   EXPECT_EQ(back->sample_rate_hz, 2000);
   EXPECT_THAT(back->tier_bitrates_bps, ElementsAre(1000, 8000));
   EXPECT_TRUE(back->skeleton.SameLayout(description.skeleton));
+  ASSERT_EQ(back->reference_pose.size(), description.reference_pose.size());
+  EXPECT_EQ(back->reference_pose[0], static_cast<float>(0.1));
+  // A reference pose is optional, but one of the wrong size or with a value
+  // that is not finite is refused.
+  v1::StreamHeader no_reference = proto;
+  no_reference.clear_reference_pose();
+  ASSERT_TRUE(StreamHeaderFromProto(no_reference).ok());
+  EXPECT_TRUE(StreamHeaderFromProto(no_reference)->reference_pose.empty());
+  v1::StreamHeader short_reference = proto;
+  short_reference.mutable_reference_pose()->RemoveLast();
+  EXPECT_THAT(
+      std::string(StreamHeaderFromProto(short_reference).status().message()),
+      HasSubstr("reference pose has"));
+  v1::StreamHeader nan_reference = proto;
+  nan_reference.set_reference_pose(1, std::nanf(""));
+  EXPECT_EQ(StreamHeaderFromProto(nan_reference).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(
+      std::string(StreamHeaderFromProto(nan_reference).status().message()),
+      HasSubstr("reference pose of"));
 
   for (double rate :
        {0.0, -1.0, 2000.001, 1e9, std::numeric_limits<double>::quiet_NaN(),

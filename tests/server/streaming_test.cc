@@ -113,7 +113,12 @@ TEST(StreamingTest, EncodedAndDecodedMatchAnOfflineEncoderAtTheTierRate) {
 
   Subscription encoded(stub.get(), SubscribeTo("clip", 4000, v1::ENCODED));
   Subscription decoded(stub.get(), SubscribeTo("clip", 4000, v1::DECODED));
-  Publisher publisher(stub.get(), testing::Header("clip", clip, {4000}));
+  // With the first frame as the reference pose, as mocast ingest sends it.
+  v1::StreamHeader header = testing::Header("clip", clip, {4000});
+  for (int c = 0; c < clip.num_channels(); ++c) {
+    header.add_reference_pose(static_cast<float>(clip.frames(0, c)));
+  }
+  Publisher publisher(stub.get(), header);
   ASSERT_TRUE(WaitForSubscribers(stub.get(), "clip", 2));
   ASSERT_TRUE(publisher.SendAll(clip.frames, 10));
   const grpc::Status published = publisher.Finish();
@@ -133,11 +138,14 @@ TEST(StreamingTest, EncodedAndDecodedMatchAnOfflineEncoderAtTheTierRate) {
   EXPECT_TRUE(e.gaps().empty());
 
   // The server's packets are exactly those of an offline encoder fed the
-  // float-rounded frames, and decode to its reconstruction.
+  // float-rounded frames, with the same reference pose, and decode to its
+  // reconstruction.
   const motion::FrameMatrix frames = FloatRounded(clip.frames);
   codec::EncoderConfig config;
   config.mode = codec::CodecMode::kLowDelay;
   config.target_bps = 4000;
+  config.reference_pose.assign(frames.row(0).data(),
+                               frames.row(0).data() + frames.cols());
   auto offline =
       codec::StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config);
   ASSERT_TRUE(offline.ok()) << offline.status();
