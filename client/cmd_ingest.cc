@@ -118,6 +118,8 @@ void AddIngestCommand(CLI::App& app) {
       "Publish a BVH clip (or the synthetic source of chapter 5) to mocastd "
       "as a live stream, at the clip's real rate times --speed. Sequence "
       "numbers increase across loops; capture times are the send times. "
+      "The stream header gives the first frame as the reference pose that "
+      "the server codes intra frames relative to. "
       "Prints the frames sent each second, then the server's count of "
       "frames accepted (or its error). SIGINT/SIGTERM end the stream "
       "cleanly.");

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "motion/angle.h"
 
 namespace mocast::codec {
 
@@ -86,6 +87,14 @@ bool CoarsenToCap(RateController& rate, double cap,
   return bits <= cap;
 }
 
+// A reference pose value as the header carries it: float32, a rotation
+// wrapped into [-180, 180) first (its intra values are wrapped differences
+// from it, which a huge angle would leave imprecise).
+float ReferenceValue(double v, bool rotation) {
+  const float f = static_cast<float>(v);
+  return rotation ? static_cast<float>(motion::WrapAngle(f)) : f;
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
@@ -138,9 +147,10 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
     }
   }
   StreamHeader header;
-  // As the header carries it: float32.
-  for (double v : config.reference_pose) {
-    header.reference_pose.push_back(static_cast<float>(v));
+  for (size_t c = 0; c < config.reference_pose.size(); ++c) {
+    header.reference_pose.push_back(ReferenceValue(
+        config.reference_pose[c],
+        motion::IsRotation(skeleton.channel(static_cast<int>(c)).type)));
   }
   header.skeleton = skeleton;
   header.sample_rate_hz = sample_rate_hz;
@@ -296,7 +306,10 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   if (frames_in_ == 0 && !header_.reference_pose.empty()) {
     bool is_reference = true;
     for (int c = 0; c < channels; ++c) {
-      is_reference &= static_cast<float>(frame[c]) == header_.reference_pose[c];
+      is_reference &=
+          ReferenceValue(
+              frame[c], motion::IsRotation(header_.skeleton.channel(c).type)) ==
+          header_.reference_pose[c];
     }
     if (is_reference) {
       if (stream_rate_) stream_rate_->SetFirstIntraIsReference();

@@ -1482,11 +1482,15 @@ TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   EncoderConfig config = Config(CodecMode::kBlock, 4000);
   config.reference_pose = FirstFrame(clip);
   config.reference_pose[0] = 0.1;  // not a float32: rounded to one
+  int rotation = 0;                // the first rotation channel
+  while (!motion::IsRotation(clip.skeleton.channel(rotation).type)) ++rotation;
+  config.reference_pose[rotation] = 370;  // wrapped: 10
   auto encoder =
       StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config).value();
   ASSERT_EQ(encoder->header().reference_pose.size(),
             static_cast<size_t>(clip.num_channels()));
   EXPECT_EQ(encoder->header().reference_pose[0], static_cast<float>(0.1));
+  EXPECT_EQ(encoder->header().reference_pose[rotation], 10);
   const std::string bytes = SerializeStreamHeader(encoder->header());
   absl::StatusOr<StreamHeader> h = ParseStreamHeader(AsBytes(bytes));
   ASSERT_TRUE(h.ok()) << h.status();
