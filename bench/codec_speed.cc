@@ -75,9 +75,7 @@ absl::StatusOr<Speed> Measure(const motion::Clip& clip,
                               double min_seconds) {
   // The first frame as the reference pose, as `mocast encode` gives it.
   codec::EncoderConfig with_reference = config;
-  with_reference.reference_pose.assign(
-      clip.frames.row(0).data(),
-      clip.frames.row(0).data() + clip.num_channels());
+  with_reference.reference_pose = codec::FirstFrameReference(clip);
   ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
                    codec::StreamEncoder::Create(
                        clip.skeleton, clip.sample_rate_hz, with_reference));

@@ -19,10 +19,8 @@ absl::StatusOr<CodecRun> RunMocastCodec(const motion::Clip& clip,
   // The stream's first frame as the reference pose, as `mocast encode` and
   // `mocast ingest` give it: known when the stream starts.
   codec::EncoderConfig with_reference = config;
-  if (with_reference.reference_pose.empty() && clip.num_frames() > 0) {
-    with_reference.reference_pose.assign(
-        clip.frames.row(0).data(),
-        clip.frames.row(0).data() + clip.num_channels());
+  if (with_reference.reference_pose.empty()) {
+    with_reference.reference_pose = codec::FirstFrameReference(clip);
   }
   ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
                    codec::StreamEncoder::Create(

@@ -29,10 +29,8 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
   }
   // Intra frames are coded relative to the clip's first frame (sent once,
   // in the header): EncoderConfig::reference_pose.
-  if (with_length.reference_pose.empty() && clip.num_frames() > 0) {
-    with_length.reference_pose.assign(
-        clip.frames.row(0).data(),
-        clip.frames.row(0).data() + clip.num_channels());
+  if (with_length.reference_pose.empty()) {
+    with_length.reference_pose = codec::FirstFrameReference(clip);
   }
   ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
                    codec::StreamEncoder::Create(

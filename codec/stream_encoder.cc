@@ -97,6 +97,12 @@ float ReferenceValue(double v, bool rotation) {
 
 }  // namespace
 
+std::vector<double> FirstFrameReference(const motion::Clip& clip) {
+  if (clip.num_frames() == 0) return {};
+  return std::vector<double>(clip.frames.row(0).data(),
+                             clip.frames.row(0).data() + clip.num_channels());
+}
+
 absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
     const motion::Skeleton& skeleton, double sample_rate_hz,
     const EncoderConfig& config) {

@@ -41,6 +41,11 @@ struct EncodedPacket {
   motion::FrameMatrix reconstruction;  // packet.num_frames x channels
 };
 
+// The clip's first frame as a reference pose (EncoderConfig::reference_pose),
+// what `mocast encode` and `mocast ingest` give; empty for a clip without
+// frames.
+std::vector<double> FirstFrameReference(const motion::Clip& clip);
+
 class StreamEncoder {
  public:
   // InvalidArgument for a rate that is not in (0, 2000] Hz, a target that is

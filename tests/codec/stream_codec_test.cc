@@ -119,12 +119,6 @@ EncoderConfig Config(CodecMode mode, double bps) {
   return c;
 }
 
-// The clip's first frame, as `mocast encode` gives it for the reference pose.
-std::vector<double> FirstFrame(const motion::Clip& clip) {
-  return std::vector<double>(clip.frames.row(0).data(),
-                             clip.frames.row(0).data() + clip.num_channels());
-}
-
 TEST(StreamCodecTest, DecoderEqualsEncoderReconstructionInEveryMode) {
   const motion::Clip clip = BundledClip();
   for (CodecMode mode :
@@ -146,7 +140,7 @@ TEST(StreamCodecTest, DeterministicOnEveryDevelopmentClip) {
       // With the reference pose `mocast encode` gives (the rest pose is the
       // bundled clips' tests').
       EncoderConfig config = Config(mode, 8000);
-      config.reference_pose = FirstFrame(clip);
+      config.reference_pose = FirstFrameReference(clip);
       const Encoded e = Encode(clip, config);
       EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction))
           << path << " " << CodecModeName(mode);
@@ -1064,7 +1058,7 @@ TEST(StreamCodecTest, BadConfigsAreInvalidArgument) {
   // A reference pose of the wrong size, or not finite as float32.
   for (int bad = 0; bad < 3; ++bad) {
     c = EncoderConfig();
-    c.reference_pose = FirstFrame(clip);
+    c.reference_pose = FirstFrameReference(clip);
     if (bad == 0) c.reference_pose.pop_back();
     if (bad == 1) c.reference_pose[5] = std::nan("");
     if (bad == 2) c.reference_pose[7] = 1e39;  // beyond float32
@@ -1094,7 +1088,7 @@ TEST(StreamCodecTest, AReferencePoseCostsIntraFramesLess) {
     for (int with = 0; with < 2; ++with) {
       EncoderConfig config = Config(mode, 0);
       config.fixed_step_index = IndexForStep(1.0);
-      if (with) config.reference_pose = FirstFrame(clip);
+      if (with) config.reference_pose = FirstFrameReference(clip);
       const Encoded e = Encode(clip, config);
       EXPECT_EQ(e.header.reference_pose.size(),
                 with ? static_cast<size_t>(clip.num_channels()) : 0u);
@@ -1480,7 +1474,7 @@ TEST(StreamCodecTest, CorruptPacketsNeverCrash) {
 TEST(StreamHeaderTest, RoundTripAndBadBytes) {
   const motion::Clip clip = BundledClip("cmu-daz_16_36.bvh");
   EncoderConfig config = Config(CodecMode::kBlock, 4000);
-  config.reference_pose = FirstFrame(clip);
+  config.reference_pose = FirstFrameReference(clip);
   config.reference_pose[0] = 0.1;  // not a float32: rounded to one
   int rotation = 0;                // the first rotation channel
   while (!motion::IsRotation(clip.skeleton.channel(rotation).type)) ++rotation;
@@ -1599,7 +1593,7 @@ TEST(GoldenTest, EncodedFilesAreStable) {
     // The lossy files with a reference pose (as `mocast encode` writes
     // them), the lossless one without.
     if (g.mode != CodecMode::kLossless)
-      config.reference_pose = FirstFrame(clip);
+      config.reference_pose = FirstFrameReference(clip);
     const Encoded e = Encode(clip, config);
     const std::string bytes = WriteMcs(e.header, e.packets);
     const std::string path = std::string(MOCAST_TEST_DATA_DIR) + "/" + g.name;
