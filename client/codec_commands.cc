@@ -92,6 +92,7 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
   s.vpsnr_db = q.stream.rotation.vpsnr_db.value_or(kInf);
   s.translation_psnr_db = q.stream.translation.psnr_db.value_or(kInf);
   s.translation_vpsnr_db = q.stream.translation.vpsnr_db.value_or(kInf);
+  std::string coded_names;
   std::vector<int> coded_rotations;
   bool left_out = false;
   for (motion::JointGroup g : motion::kAllJointGroups) {
@@ -101,7 +102,7 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
       continue;
     }
     if (channels.empty()) continue;
-    absl::StrAppend(&s.coded_groups, s.coded_groups.empty() ? "" : ",",
+    absl::StrAppend(&coded_names, coded_names.empty() ? "" : ",",
                     motion::JointGroupName(g));
     for (int c : channels) {
       if (motion::IsRotation(clip.skeleton.channel(c).type)) {
@@ -112,10 +113,9 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
   if (left_out) {
     const metrics::PooledErrors coded =
         metrics::PoolDofErrors(q.dofs, coded_rotations);
+    s.coded_groups = coded_names;
     s.coded_psnr_db = coded.psnr_db.value_or(kInf);
     s.coded_vpsnr_db = coded.vpsnr_db.value_or(kInf);
-  } else {
-    s.coded_groups.clear();
   }
   return s;
 }

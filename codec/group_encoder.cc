@@ -634,7 +634,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
         const double d = motion::WrappedDifference(prepared.origin[i], base);
         out.anchor = Quantize(d, step, 0.0);
         shift_[i] = d - out.anchor * step;
-      } else {
+      } else {  // version 9's arithmetic: the same bytes without a reference
         out.anchor = Quantize(prepared.origin[i] - base, step, 0.0);
         shift_[i] = prepared.origin[i] - (base + out.anchor * step);
       }

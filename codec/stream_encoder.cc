@@ -135,6 +135,7 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
     return absl::InvalidArgumentError(absl::StrCat(
         "target rate ", config.target_bps, " bit/s is not positive"));
   }
+  StreamHeader header;
   if (!config.reference_pose.empty()) {
     if (config.reference_pose.size() !=
         static_cast<size_t>(skeleton.num_channels())) {
@@ -142,21 +143,17 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
           absl::StrCat("reference pose has ", config.reference_pose.size(),
                        " values for ", skeleton.num_channels(), " channels"));
     }
-    for (size_t c = 0; c < config.reference_pose.size(); ++c) {
-      const float v = static_cast<float>(config.reference_pose[c]);
+    for (int c = 0; c < skeleton.num_channels(); ++c) {
+      const float v =
+          ReferenceValue(config.reference_pose[c],
+                         motion::IsRotation(skeleton.channel(c).type));
       if (!std::isfinite(v)) {
         return absl::InvalidArgumentError(
-            absl::StrCat("reference pose value of ",
-                         skeleton.ChannelLabel(static_cast<int>(c)),
+            absl::StrCat("reference pose value of ", skeleton.ChannelLabel(c),
                          " is not a finite float32"));
       }
+      header.reference_pose.push_back(v);
     }
-  }
-  StreamHeader header;
-  for (size_t c = 0; c < config.reference_pose.size(); ++c) {
-    header.reference_pose.push_back(ReferenceValue(
-        config.reference_pose[c],
-        motion::IsRotation(skeleton.channel(static_cast<int>(c)).type)));
   }
   header.skeleton = skeleton;
   header.sample_rate_hz = sample_rate_hz;
