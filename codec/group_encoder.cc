@@ -170,8 +170,37 @@ void GroupEncoder::SkipFrame(const double* frame, double* recon) {
   CodeFrame(frame, /*intra=*/false, coded_step_, /*skip=*/true, recon, &empty);
 }
 
+void GroupEncoder::EncodeTrialFrame(const double* frame, int step_index,
+                                    double* recon, std::string* payload) {
+  if (mode_ != CodecMode::kLowDelay) {  // no trials: TakeBack does nothing
+    CodeFrame(frame, /*intra=*/false, step_index, /*skip=*/false, recon,
+              payload);
+    return;
+  }
+  before_trial_.owner = this;
+  before_trial_.coded_step = coded_step_;
+  before_trial_.history = history_;
+  before_trial_.feedback = feedback_;
+  before_trial_.joints = joints_;
+  keep_journal_ = true;
+  CodeFrame(frame, /*intra=*/false, step_index, /*skip=*/false, recon, payload);
+  keep_journal_ = false;
+}
+
+void GroupEncoder::TakeBack() {
+  if (before_trial_.owner != this) return;
+  before_trial_.owner = nullptr;
+  UndoModels(trial_journal_);
+  coded_step_ = before_trial_.coded_step;
+  history_.swap(before_trial_.history);
+  feedback_.swap(before_trial_.feedback);
+  joints_.swap(before_trial_.joints);
+}
+
 void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
                              bool skip, double* recon, std::string* payload) {
+  if (!keep_journal_) before_trial_.owner = nullptr;  // a new frame
+  trial_journal_.clear();
   payload->clear();
   if (layout_.size() == 0) return;
   if (mode_ == CodecMode::kLossless) {
@@ -264,7 +293,7 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
   // models a payload can change instead, for every skip trial, took a sixth
   // of low-delay encoding time at 16 kbit/s on the bundled clip).
   const int step_before = coded_step_;
-  ModelJournal* journal = trial || trim ? &journal_ : nullptr;
+  ModelJournal* journal = trial || trim || keep_journal_ ? &journal_ : nullptr;
   auto undo = [&] {
     UndoModels(journal_);
     coded_step_ = step_before;
@@ -403,8 +432,10 @@ void GroupEncoder::CodeFrame(const double* frame, bool intra, int step_index,
       bytes_.clear();
     }
   }
-  // Nothing of this frame's tries is kept: the entries point into models_,
-  // which a copy of this encoder (a trial) does not share.
+  // Nothing of this frame's tries is kept (but for EncodeTrialFrame's
+  // TakeBack): the entries point into models_, which a copy of this encoder
+  // does not share.
+  if (keep_journal_) trial_journal_.swap(journal_);
   journal_.clear();
   coded_redo_.clear();
   best_redo_.clear();

@@ -63,6 +63,20 @@ class GroupEncoder {
   // reconstruction is the prediction, as the decoder's is.
   void SkipFrame(const double* frame, double* recon);
 
+  // Low delay (in the other modes an EncodeFrame that TakeBack cannot
+  // undo), a predicted frame under a packet cap: EncodeFrame(frame,
+  // false, step_index, recon, payload) that TakeBack() can undo (the models
+  // along a journal, the predictors from a copy) until the next frame is
+  // coded. The stream encoder tries a packet on the encoders themselves and
+  // keeps it when it fits, instead of coding it on copies and then again
+  // (the copies and the second coding took 61 % of low-delay encoding at 64
+  // kbit/s on the Bandai Namco dance).
+  void EncodeTrialFrame(const double* frame, int step_index, double* recon,
+                        std::string* payload);
+  // Undoes the last EncodeTrialFrame; nothing without one, or on a copy of
+  // the encoder that coded it.
+  void TakeBack();
+
   // Block mode: codes frames.rows() frames (at most the stream's block
   // length) as one block. With recon null only *payload is made (for a
   // trial of the payload's size; the encoder's state is then not usable).
@@ -161,6 +175,17 @@ class GroupEncoder {
   // Low delay: per joint of layout_.joints, its residuals' covariance and
   // basis.
   std::vector<JointBasis> joints_;
+  // EncodeTrialFrame: what TakeBack restores.
+  bool keep_journal_ = false;
+  ModelJournal trial_journal_;  // the trial's model updates
+  struct BeforeTrial {
+    const GroupEncoder* owner = nullptr;  // the encoder the trial coded on
+    int coded_step = -1;
+    std::vector<ChannelHistory> history;
+    std::vector<double> feedback;
+    std::vector<JointBasis> joints;
+  };
+  BeforeTrial before_trial_;
 };
 
 }  // namespace mocast::codec

@@ -74,11 +74,11 @@ int LongestBlock(double sample_rate_hz, int max_frames) {
 }
 
 // Moves `rate`'s index for the next packet 8, 16, 32... units coarser until
-// bits_at(index) fits `cap`; whether it fits at last.
-bool CoarsenToCap(RateController& rate, double cap,
+// bits_at(index) fits `cap`, from `bits` at its index now; whether it fits
+// at last.
+bool CoarsenToCap(RateController& rate, double cap, double bits,
                   const std::function<double(int)>& bits_at) {
   int index = rate.step_index();
-  double bits = bits_at(index);
   for (int step = 8; index < kMaxStepIndex && bits > cap; step *= 2) {
     index = std::min(index + step, kMaxStepIndex);
     bits = bits_at(index);
@@ -343,23 +343,26 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   }
   EncodedPacket packet;
   packet.reconstruction.setZero(1, channels);
+  double* recon = packet.reconstruction.data();
   std::array<std::string, kNumJointGroups> payloads;
-  const bool skip = !intra && !FitPacketToCap(frame);
-  for (int g = 0; g < kNumJointGroups; ++g) {
+  const CapFit packet_fit =
+      intra ? CapFit::kFits : FitPacketToCap(frame, &payloads, recon);
+  for (int g = 0; g < kNumJointGroups && packet_fit != CapFit::kCoded; ++g) {
     if (!groups_[g]) continue;
-    if (skip || (!intra && group_rate_[g] && config_.group_target_bps[g] > 0 &&
-                 !FitGroupToCap(g, frame))) {
-      groups_[g]->SkipFrame(frame.data(), packet.reconstruction.data());
+    CapFit fit = packet_fit;
+    if (fit == CapFit::kFits && !intra && group_rate_[g] &&
+        config_.group_target_bps[g] > 0) {
+      fit = FitGroupToCap(g, frame, &payloads[g], recon);
+    }
+    if (fit == CapFit::kCoded) continue;
+    if (fit == CapFit::kSkip) {
+      payloads[g].clear();  // a trial's
+      groups_[g]->SkipFrame(frame.data(), recon);
       continue;
     }
-    // A second on course to end over 10 % short of its budget has no bits
-    // to save: its payloads keep their last bytes (set_byte_trim).
-    const RateController* rate =
-        stream_rate_ ? stream_rate_.get() : group_rate_[g].get();
-    groups_[g]->set_byte_trim(rate == nullptr ||
-                              rate->OnCourse(kByteTrimCourse));
-    groups_[g]->EncodeFrame(frame.data(), intra, StepIndex(g),
-                            packet.reconstruction.data(), &payloads[g]);
+    groups_[g]->set_byte_trim(ByteTrim(g));
+    groups_[g]->EncodeFrame(frame.data(), intra, StepIndex(g), recon,
+                            &payloads[g]);
   }
   packet.packet.first_frame = frames_in_;
   packet.packet.num_frames = 1;
@@ -394,43 +397,78 @@ void StreamEncoder::CountMovingChannels(absl::Span<const double> frame) {
   }
 }
 
-bool StreamEncoder::FitPacketToCap(absl::Span<const double> frame) {
+bool StreamEncoder::ByteTrim(int g) const {
+  // A second on course to end over 10 % short of its budget has no bits to
+  // save: its payloads keep their last bytes.
+  const RateController* rate =
+      stream_rate_ ? stream_rate_.get() : group_rate_[g].get();
+  return rate == nullptr || rate->OnCourse(kByteTrimCourse);
+}
+
+StreamEncoder::CapFit StreamEncoder::FitPacketToCap(
+    absl::Span<const double> frame,
+    std::array<std::string, kNumJointGroups>* payloads, double* recon) {
   if (header_.mode != CodecMode::kLowDelay || !stream_rate_ ||
       config_.fixed_step_index >= 0) {
-    return true;
+    return CapFit::kFits;
   }
   // Trials only when the packet could come near the cap.
   const double cap = stream_rate_->CapBits(frames_in_);
-  if (cap >= 8 * stream_rate_->wanted_bits_per_frame() + 64) return true;
-  std::vector<double> scratch(frame.size());
-  std::array<std::string, kNumJointGroups> payloads;
-  auto bits_at = [&](int index) {
+  if (cap >= 8 * stream_rate_->wanted_bits_per_frame() + 64) {
+    return CapFit::kFits;
+  }
+  // The packet at the controller's index, kept if it fits.
+  auto code_at = [&](int index, double* out) {
     for (int g = 0; g < kNumJointGroups; ++g) {
       if (!groups_[g]) continue;
-      GroupEncoder copy(*groups_[g]);
-      copy.EncodeFrame(frame.data(), false, index, scratch.data(),
-                       &payloads[g]);
+      groups_[g]->set_byte_trim(ByteTrim(g));
+      groups_[g]->EncodeTrialFrame(frame.data(), index, out, &(*payloads)[g]);
     }
-    return BuildPacket(false, 0, payloads).size() * 8.0;
+    return BuildPacket(false, 0, *payloads).size() * 8.0;
   };
-  return CoarsenToCap(*stream_rate_, cap, bits_at);
+  auto take_back = [&] {
+    for (const auto& group : groups_) {
+      if (group) group->TakeBack();
+    }
+  };
+  const double bits = code_at(stream_rate_->step_index(), recon);
+  if (bits <= cap) return CapFit::kCoded;
+  take_back();
+  std::vector<double> scratch(frame.size());
+  auto bits_at = [&](int index) {
+    const double b = code_at(index, scratch.data());
+    take_back();
+    return b;
+  };
+  return CoarsenToCap(*stream_rate_, cap, bits, bits_at) ? CapFit::kFits
+                                                         : CapFit::kSkip;
 }
 
-bool StreamEncoder::FitGroupToCap(int g, absl::Span<const double> frame) {
+StreamEncoder::CapFit StreamEncoder::FitGroupToCap(
+    int g, absl::Span<const double> frame, std::string* payload,
+    double* recon) {
   // Lossless mode has its group controllers but drops nothing for them.
-  if (header_.mode != CodecMode::kLowDelay) return true;
+  if (header_.mode != CodecMode::kLowDelay) return CapFit::kFits;
   RateController& rate = *group_rate_[g];
   const double cap = rate.CapBits(frames_in_);
-  if (cap >= 8 * rate.wanted_bits_per_frame() + 64) return true;
-  std::vector<double> scratch(frame.size());
-  std::string payload;
+  if (cap >= 8 * rate.wanted_bits_per_frame() + 64) return CapFit::kFits;
+  GroupEncoder& group = *groups_[g];
   // What the group's controller counts: the payload and its length byte.
-  auto bits_at = [&](int index) {
-    GroupEncoder copy(*groups_[g]);
-    copy.EncodeFrame(frame.data(), false, index, scratch.data(), &payload);
-    return payload.empty() ? 0.0 : (payload.size() + 1) * 8.0;
+  auto code_at = [&](int index, double* out) {
+    group.set_byte_trim(ByteTrim(g));
+    group.EncodeTrialFrame(frame.data(), index, out, payload);
+    return payload->empty() ? 0.0 : (payload->size() + 1) * 8.0;
   };
-  return CoarsenToCap(rate, cap, bits_at);
+  const double bits = code_at(rate.step_index(), recon);
+  if (bits <= cap) return CapFit::kCoded;
+  group.TakeBack();
+  std::vector<double> scratch(frame.size());
+  auto bits_at = [&](int index) {
+    const double b = code_at(index, scratch.data());
+    group.TakeBack();
+    return b;
+  };
+  return CoarsenToCap(rate, cap, bits, bits_at) ? CapFit::kFits : CapFit::kSkip;
 }
 
 int StreamEncoder::BlockIndex(RateController& rate, int64_t first, int frames,

@@ -93,16 +93,32 @@ class StreamEncoder {
 
  private:
   StreamEncoder(StreamHeader header, EncoderConfig config);
-  // Low delay, a predicted packet under stream rate control: if coding it at
-  // the controller's index would take its second over the cap
-  // (RateController::CapBits), moves the controller's index for it 8, 16,
-  // 32... units coarser (trials on copies) until it fits; false if it does
-  // not fit even at the coarsest (then nothing is sent).
-  bool FitPacketToCap(absl::Span<const double> frame);
+  // How a predicted low-delay packet meets its second's cap
+  // (RateController::CapBits).
+  enum class CapFit {
+    kFits,   // code it at the controller's index (which may have moved)
+    kCoded,  // coded at the controller's index by the trial and kept
+    kSkip,   // does not fit even at the coarsest: nothing is sent
+  };
+  // Low delay, a predicted packet under stream rate control, when its
+  // second is near the cap: codes it at the controller's index on the group
+  // encoders (EncodeTrialFrame) and keeps it if it fits (filling *payloads
+  // and the groups' channels of recon); else takes it back and moves the
+  // controller's index for it 8, 16, 32... units coarser (trials) until it
+  // fits.
+  CapFit FitPacketToCap(
+      absl::Span<const double> frame,
+      std::array<std::string, motion::kNumJointGroups>* payloads,
+      double* recon);
   // The same for group `g`'s payload under its own controller (low delay,
-  // per-group targets): false if it does not fit even at the coarsest (then
-  // the group's payload is left empty: nothing new for it in this frame).
-  bool FitGroupToCap(int g, absl::Span<const double> frame);
+  // per-group targets); kSkip leaves the group's payload empty: nothing new
+  // for it in this frame.
+  CapFit FitGroupToCap(int g, absl::Span<const double> frame,
+                       std::string* payload, double* recon);
+  // Whether group `g`'s payloads may be byte-trimmed now
+  // (GroupEncoder::set_byte_trim): not in a second on course to end over
+  // 10 % short of its budget.
+  bool ByteTrim(int g) const;
   // Per-group targets: tells each group's controller how many of its
   // channels moved in the last second.
   void CountMovingChannels(absl::Span<const double> frame);

@@ -915,6 +915,68 @@ TEST(GroupEncoderTest, AByteTrimEndsPayloadsShorterForLittleError) {
   EXPECT_LT(on.squared_steps, 1.2 * off.squared_steps);
 }
 
+// The stream encoder tries a packet near its second's cap on the group
+// encoders themselves (EncodeTrialFrame) and takes it back when it does not
+// fit. Every group of the bundled clip at 30 Hz, at a step around 0.1
+// degree (levels that get byte-trimmed and skip-tried): an encoder that
+// codes each predicted frame first as a trial at another index (or the
+// same) and takes it back codes every frame as one that never tried, byte
+// for byte, and a trial kept codes as the frame coded plainly.
+TEST(GroupEncoderTest, ATrialTakenBackLeavesNoTrace) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
+  EncoderConfig config = Config(CodecMode::kLowDelay, 0);
+  const int index = IndexForStep(0.1);
+  config.fixed_step_index = index;
+  const StreamHeader header =
+      StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config)
+          .value()
+          ->header();
+  std::vector<double> recon(clip.num_channels()), plain(clip.num_channels()),
+      scratch(clip.num_channels());
+  std::string payload, expected;
+  int trials = 0, nonempty = 0;
+  for (motion::JointGroup g : motion::kAllJointGroups) {
+    GroupEncoder tried(header, g), untried(header, g);
+    GroupDecoder decoder(header, g);
+    for (int f = 0; f < clip.num_frames(); ++f) {
+      const double* frame = clip.frames.row(f).data();
+      const bool intra = f % 30 == 0;
+      if (!intra) {
+        const int other = f % 3 == 0   ? index
+                          : f % 3 == 1 ? index + 8
+                                       : kMaxStepIndex;
+        if (f % 6 != 0) {  // more than one trial taken back in a row
+          tried.EncodeTrialFrame(frame, index + 16, scratch.data(), &payload);
+          tried.TakeBack();
+        }
+        tried.EncodeTrialFrame(frame, other, scratch.data(), &payload);
+        ++trials;
+        // Every third frame keeps its trial at the index itself.
+        if (f % 6 != 0) {
+          tried.TakeBack();
+          tried.TakeBack();  // a second one does nothing
+        }
+      }
+      untried.EncodeFrame(frame, intra, index, plain.data(), &expected);
+      if (intra || f % 6 != 0) {
+        tried.EncodeFrame(frame, intra, index, recon.data(), &payload);
+      } else {
+        recon = scratch;
+      }
+      ASSERT_EQ(payload, expected) << motion::JointGroupName(g) << " " << f;
+      nonempty += !payload.empty();
+      ASSERT_TRUE(
+          decoder.DecodeFrame(AsBytes(payload), intra, scratch.data()).ok());
+      for (int c : tried.layout().channels) {
+        ASSERT_EQ(recon[c], plain[c]) << f << " " << c;
+        ASSERT_EQ(scratch[c], plain[c]) << f << " " << c;
+      }
+    }
+  }
+  EXPECT_GT(trials, 1000);
+  EXPECT_GT(nonempty, 1000);
+}
+
 TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
   motion::Clip still = BundledClip();
   for (int f = 1; f < still.num_frames(); ++f) {
