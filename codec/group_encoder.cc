@@ -625,6 +625,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
                                int step_index, motion::FrameMatrix* recon,
                                std::string* payload) {
   payload->clear();
+  coded_.pending = false;
   const int n = layout_.size();
   const int f = static_cast<int>(frames.rows());
   if (n == 0 || f == 0) return;
@@ -634,12 +635,9 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     for (ChannelHistory& h : history_) h.Reset();
   }
   const int m = BlockInteriorFrames(f, intra);
-  struct Coded {
-    int64_t anchor = 0, key = 0;
-    int32_t last = 0;
-    std::vector<int64_t> coefficients;
-  };
-  std::vector<Coded> coded(n);
+  using Coded = CodedChannel;
+  std::vector<Coded>& coded = coded_.channels;
+  coded.assign(n, Coded());
   if (!(prepared_ && prepared_->intra == intra && prepared_->m == m)) {
     PrepareBlock(frames, intra);
   }
@@ -769,9 +767,22 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     enc.FinishAtLeastOneByte();
   }
   payload->assign(bytes_.begin(), bytes_.end());
-  // A size-only trial: the caller discards this encoder.
-  if (recon == nullptr) return;
+  coded_.pending = true;
+  coded_.intra = intra;
+  coded_.any = any;
+  coded_.frames = f;
+  coded_.m = m;
+  // A size-only trial: FinishBlock, if it wins.
+  if (recon != nullptr) FinishBlock(recon);
+}
 
+void GroupEncoder::FinishBlock(motion::FrameMatrix* recon) {
+  if (!coded_.pending) return;
+  coded_.pending = false;
+  const int n = layout_.size();
+  const bool intra = coded_.intra, any = coded_.any;
+  const int f = coded_.frames, m = coded_.m;
+  const std::vector<CodedChannel>& coded = coded_.channels;
   // The dequantized interior of every channel (a joint's back from its
   // components).
   dequantized_.assign(size_t{1} * n * m, 0.0);
@@ -789,7 +800,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
     const int c = layout_.channels[i];
     const bool rot = layout_.rotation[i];
     const double step = layout_.Step(i, any ? coded_step_ : 0);
-    const Coded& out = coded[i];
+    const CodedChannel& out = coded[i];
     const double anchor =
         intra ? layout_.intra_base[i] + out.anchor * step : history_[i].r1;
     const double key = anchor + out.key * step * kKeyStepScale;
@@ -806,6 +817,8 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
       history_[i].previous_block[k] = LevelMagnitude(out.coefficients[k]);
     }
   }
+  // Copies of this encoder (the next block's trials) need not carry them.
+  coded_.channels.clear();
 }
 
 }  // namespace mocast::codec

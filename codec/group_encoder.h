@@ -79,10 +79,17 @@ class GroupEncoder {
 
   // Block mode: codes frames.rows() frames (at most the stream's block
   // length) as one block. With recon null only *payload is made (for a
-  // trial of the payload's size; the encoder's state is then not usable).
+  // trial of the payload's size): the encoder's state is then usable only
+  // after FinishBlock.
   void EncodeBlock(const motion::FrameMatrix& frames, bool intra,
                    int step_index, motion::FrameMatrix* recon,
                    std::string* payload);
+  // Block mode, after EncodeBlock with recon null: the rest of it (the
+  // reconstruction into *recon and the predictors for the next block), so
+  // that a trial that wins is kept instead of coded again; the encoder's
+  // state is then what EncodeBlock with recon would have left. Nothing
+  // otherwise.
+  void FinishBlock(motion::FrameMatrix* recon);
 
   // Block mode: does the part of EncodeBlock(frames, intra, ...) that does
   // not depend on the quantizer (unwrapping, the DSTs of the interior), so
@@ -152,6 +159,20 @@ class GroupEncoder {
   };
   // Null when not prepared; shared, read-only, with trial copies.
   std::shared_ptr<const PreparedBlock> prepared_;
+  // Block mode: the levels of the block EncodeBlock coded, until it (or
+  // FinishBlock) has reconstructed it.
+  struct CodedChannel {
+    int64_t anchor = 0, key = 0;
+    int32_t last = 0;
+    std::vector<int64_t> coefficients;
+  };
+  struct CodedBlock {
+    bool pending = false;  // coded, not reconstructed yet
+    bool intra = false, any = false;
+    int frames = 0, m = 0;
+    std::vector<CodedChannel> channels;
+  };
+  CodedBlock coded_;
   std::vector<double> scratch_;
   std::vector<double> trim_;       // block: |coefficient| / step of a channel
   std::vector<double> interior_;   // block: a joint's three interiors

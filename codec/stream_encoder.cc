@@ -529,25 +529,52 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
   const motion::FrameMatrix input = block_.topRows(frames);
   const int short_frames = frames == header_.block_frames ? 0 : frames;
   std::array<std::string, kNumJointGroups> payloads;
+  // The trials: copies of a group's encoder that coded the block at an
+  // index (sizes only), and their payloads.
+  struct Trial {
+    int index;
+    std::unique_ptr<GroupEncoder> encoder;
+    std::string payload;
+  };
+  std::array<std::vector<Trial>, kNumJointGroups> trials;
+  auto trial_at = [&](int g, int index) -> Trial* {
+    for (Trial& t : trials[g]) {
+      if (t.index == index) return &t;
+    }
+    return nullptr;
+  };
   // Codes the block with every group's encoder at `index` (or, if negative,
-  // the group's own index), which becomes their state.
+  // the group's own index), which becomes their state: a trial at that
+  // index is kept and finished instead of coded again.
   auto encode_at = [&](int index) {
     packet.reconstruction.setZero(frames, header_.skeleton.num_channels());
     for (int g = 0; g < kNumJointGroups; ++g) {
       if (!groups_[g]) continue;
-      groups_[g]->EncodeBlock(input, intra, index >= 0 ? index : StepIndex(g),
-                              &packet.reconstruction, &payloads[g]);
+      const int i = index >= 0 ? index : StepIndex(g);
+      if (Trial* t = trial_at(g, i)) {
+        groups_[g] = std::move(t->encoder);
+        groups_[g]->FinishBlock(&packet.reconstruction);
+        payloads[g] = std::move(t->payload);
+        continue;
+      }
+      groups_[g]->EncodeBlock(input, intra, i, &packet.reconstruction,
+                              &payloads[g]);
     }
   };
   if (stream_rate_ || per_group_) {
     for (auto& group : groups_) {
       if (group) group->PrepareBlock(input, intra);
     }
-    // The trials code on copies and only measure the size; the winner is
-    // then coded for real. All share the quantizer-independent part.
+    // The trials code on copies and only measure the size; the winner's is
+    // then kept. All share the quantizer-independent part.
     auto payload_at = [&](int g, int index) {
-      GroupEncoder copy(*groups_[g]);
-      copy.EncodeBlock(input, intra, index, nullptr, &payloads[g]);
+      if (const Trial* t = trial_at(g, index)) {
+        payloads[g] = t->payload;
+        return;
+      }
+      auto copy = std::make_unique<GroupEncoder>(*groups_[g]);
+      copy->EncodeBlock(input, intra, index, nullptr, &payloads[g]);
+      trials[g].push_back({index, std::move(copy), payloads[g]});
     };
     if (stream_rate_) {
       const int index = BlockIndex(

@@ -977,6 +977,65 @@ TEST(GroupEncoderTest, ATrialTakenBackLeavesNoTrace) {
   EXPECT_GT(nonempty, 1000);
 }
 
+// Block mode keeps the winning size-only trial (EncodeBlock without a
+// reconstruction, on a copy) and finishes it (FinishBlock) instead of
+// coding the block again. Every group of the bundled clip at 30 Hz, blocks
+// of 15 frames, an intra block every second, at indices that change from
+// block to block: finishing a trial codes every block as EncodeBlock with
+// the reconstruction does, byte for byte, with the same reconstruction, and
+// the decoder follows; FinishBlock without a trial pending does nothing.
+TEST(GroupEncoderTest, AFinishedBlockTrialCodesAsTheBlock) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
+  EncoderConfig config = Config(CodecMode::kBlock, 0);
+  config.fixed_step_index = IndexForStep(0.5);
+  const StreamHeader header =
+      StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config)
+          .value()
+          ->header();
+  constexpr int kFrames = 15;
+  int blocks = 0, nonempty = 0;
+  for (motion::JointGroup g : motion::kAllJointGroups) {
+    auto kept = std::make_unique<GroupEncoder>(header, g);
+    GroupEncoder plain(header, g);
+    GroupDecoder decoder(header, g);
+    for (int first = 0; first + kFrames <= clip.num_frames();
+         first += kFrames) {
+      const motion::FrameMatrix input = clip.frames.middleRows(first, kFrames);
+      const bool intra = first % 30 == 0;
+      const int index = config.fixed_step_index + (first / kFrames) % 5 * 8;
+      kept->PrepareBlock(input, intra);
+      auto trial = std::make_unique<GroupEncoder>(*kept);
+      std::string trial_payload, payload, other;
+      trial->EncodeBlock(input, intra, index, nullptr, &trial_payload);
+      // A losing trial at another index changes nothing.
+      GroupEncoder(*kept).EncodeBlock(input, intra, index + 16, nullptr,
+                                      &other);
+      motion::FrameMatrix recon =
+          motion::FrameMatrix::Zero(kFrames, clip.num_channels());
+      motion::FrameMatrix expected = recon, decoded = recon;
+      kept = std::move(trial);
+      kept->FinishBlock(&recon);
+      const motion::FrameMatrix finished = recon;
+      kept->FinishBlock(&recon);  // nothing pending: no change
+      plain.EncodeBlock(input, intra, index, &expected, &payload);
+      ASSERT_EQ(trial_payload, payload) << first;
+      ASSERT_TRUE(
+          decoder.DecodeBlock(AsBytes(payload), intra, kFrames, &decoded).ok());
+      for (int c : plain.layout().channels) {
+        for (int f = 0; f < kFrames; ++f) {
+          ASSERT_EQ(finished(f, c), expected(f, c)) << first << " " << c;
+          ASSERT_EQ(recon(f, c), expected(f, c)) << first << " " << c;
+          ASSERT_EQ(decoded(f, c), expected(f, c)) << first << " " << c;
+        }
+      }
+      ++blocks;
+      nonempty += !payload.empty();
+    }
+  }
+  EXPECT_GT(blocks, 100);
+  EXPECT_GT(nonempty, 100);
+}
+
 TEST(StreamCodecTest, AJointsCorrelatedAnglesCostLessThanIndependentOnes) {
   motion::Clip still = BundledClip();
   for (int f = 1; f < still.num_frames(); ++f) {
