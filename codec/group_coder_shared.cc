@@ -76,11 +76,11 @@ void ChannelHistory::Commit(double recon, bool rotation) {
 }
 
 const double* DstBasis::For(int m) {
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < kSlots; ++i) {
     if (m_[i] == m) return matrix_[i].data();
   }
   const int i = next_;
-  next_ = 1 - next_;
+  next_ = (next_ + 1) % kSlots;
   m_[i] = m;
   std::vector<double>& basis = matrix_[i];
   basis.resize(static_cast<size_t>(m) * m);

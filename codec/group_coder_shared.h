@@ -181,9 +181,13 @@ void ComponentsToChannels(const std::array<double, 9>& v, int m, double* rows);
 class DstBasis;
 void DstI(const double* in, double* out, int m, DstBasis* basis);
 
-// The DST-I matrices of the last two lengths used: a block coder alternates
-// between two (intra blocks have one interior frame fewer than inter
-// blocks), and computing m^2 sines per block took 15 % of block coding.
+// The DST-I matrices of the last four lengths used: a block coder
+// alternates between two (intra blocks have one interior frame fewer than
+// inter blocks), or four where seconds of frames split into blocks of two
+// lengths (29.97 Hz; a stream's last partial second), and computing m^2
+// sines per block took 15 % of block coding (with two kept, 4 % of the
+// bench clip's block encoding, looped, went to a third length). The group
+// coders of one stream share one.
 class DstBasis {
  public:
   // The m x m matrix, row k holding sqrt(2 / (m + 1)) sin(pi (k + 1)
@@ -191,8 +195,9 @@ class DstBasis {
   const double* For(int m);
 
  private:
-  std::array<int, 2> m_ = {-1, -1};
-  std::array<std::vector<double>, 2> matrix_;
+  static constexpr int kSlots = 4;
+  std::array<int, kSlots> m_ = {-1, -1, -1, -1};
+  std::array<std::vector<double>, kSlots> matrix_;
   int next_ = 0;  // the slot to fill next
 };
 

@@ -53,7 +53,8 @@ bool Absurd(int64_t level, double step) {
 
 }  // namespace
 
-GroupDecoder::GroupDecoder(const StreamHeader& header, motion::JointGroup group)
+GroupDecoder::GroupDecoder(const StreamHeader& header, motion::JointGroup group,
+                           std::shared_ptr<DstBasis> basis)
     : layout_(header.skeleton, group,
               TranslationUnitsPerDegree(header.skeleton),
               header.reference_pose),
@@ -63,7 +64,9 @@ GroupDecoder::GroupDecoder(const StreamHeader& header, motion::JointGroup group)
       lossless_prev_(layout_.size(), FloatToOrdered(0.0f)),
       levels_(layout_.size(), 0),
       residuals_(layout_.size(), 0.0),
-      joints_(layout_.joints.size()) {}
+      joints_(layout_.joints.size()) {
+  basis_ = basis ? std::move(basis) : std::make_shared<DstBasis>();
+}
 
 absl::Status GroupDecoder::DecodeFrame(absl::Span<const uint8_t> payload,
                                        bool intra, double* recon) {
@@ -274,7 +277,7 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     const double key = anchor + keys[i] * step * kKeyStepScale;
     ReconstructBlockChannel(anchor, key, intra, frames,
                             dequantized_.data() + static_cast<size_t>(i) * m, m,
-                            rot, &basis_, &scratch_, recon->data() + c,
+                            rot, basis_.get(), &scratch_, recon->data() + c,
                             static_cast<int>(recon->cols()));
     if (!recon->col(c).head(frames).allFinite()) {
       return Desynchronize(absl::DataLossError("decoded value is not finite"));

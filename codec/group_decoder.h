@@ -8,6 +8,7 @@
 #ifndef MOCAST_CODEC_GROUP_DECODER_H_
 #define MOCAST_CODEC_GROUP_DECODER_H_
 
+#include <memory>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -20,7 +21,10 @@ namespace mocast::codec {
 
 class GroupDecoder {
  public:
-  GroupDecoder(const StreamHeader& header, motion::JointGroup group);
+  // `basis`: the DST matrices' cache, shared with the stream's other group
+  // decoders (null: one of its own).
+  GroupDecoder(const StreamHeader& header, motion::JointGroup group,
+               std::shared_ptr<DstBasis> basis = nullptr);
 
   const GroupLayout& layout() const { return layout_; }
   // True once an intra payload has been decoded.
@@ -54,7 +58,7 @@ class GroupDecoder {
   bool synchronized_ = false;
   std::vector<ChannelHistory> history_;
   std::vector<uint32_t> lossless_prev_;
-  DstBasis basis_;
+  std::shared_ptr<DstBasis> basis_;
   std::vector<double> scratch_, dequantized_;
   std::vector<int64_t> levels_;
   // Low delay: reconstructed residuals (intra: values from the base), and

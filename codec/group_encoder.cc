@@ -143,7 +143,8 @@ void EncodeStep(RangeEncoder& enc, GroupModels& models, bool intra,
 
 }  // namespace
 
-GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
+GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group,
+                           std::shared_ptr<DstBasis> basis)
     : layout_(header.skeleton, group,
               TranslationUnitsPerDegree(header.skeleton),
               header.reference_pose),
@@ -158,7 +159,9 @@ GroupEncoder::GroupEncoder(const StreamHeader& header, motion::JointGroup group)
       unit_targets_(layout_.size(), 0.0),
       residuals_(layout_.size(), 0.0),
       levels_(layout_.size(), 0),
-      joints_(layout_.joints.size()) {}
+      joints_(layout_.joints.size()) {
+  basis_ = basis ? std::move(basis) : std::make_shared<DstBasis>();
+}
 
 void GroupEncoder::EncodeFrame(const double* frame, bool intra, int step_index,
                                double* recon, std::string* payload) {
@@ -619,6 +622,13 @@ void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
     last_original_[i] = frames(f - 1, c);
   }
   prepared_ = std::move(prepared);
+  if (intra) {
+    // The restart is the block's whatever its quantizer: done once here
+    // rather than on every trial copy (8 % of block encoding at 16 kbit/s).
+    models_.Reset();
+    for (ChannelHistory& h : history_) h.Reset();
+    intra_reset_ = true;
+  }
 }
 
 void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
@@ -630,7 +640,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   const int f = static_cast<int>(frames.rows());
   if (n == 0 || f == 0) return;
   step_index = std::clamp(step_index, 0, kMaxStepIndex);
-  if (intra) {
+  if (intra && !intra_reset_) {
     models_.Reset();
     for (ChannelHistory& h : history_) h.Reset();
   }
@@ -641,6 +651,7 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   if (!(prepared_ && prepared_->intra == intra && prepared_->m == m)) {
     PrepareBlock(frames, intra);
   }
+  intra_reset_ = false;
   const PreparedBlock& prepared = *prepared_;
   bool any = intra;
   // Keys first (a joint's interior is coded in the basis its keys give),

@@ -39,7 +39,10 @@ struct CodePoint {
 
 class GroupEncoder {
  public:
-  GroupEncoder(const StreamHeader& header, motion::JointGroup group);
+  // `basis`: the DST matrices' cache, shared with the stream's other group
+  // coders (null: one of its own).
+  GroupEncoder(const StreamHeader& header, motion::JointGroup group,
+               std::shared_ptr<DstBasis> basis = nullptr);
   GroupEncoder(const GroupEncoder&) = default;  // a snapshot, for trials
   GroupEncoder& operator=(const GroupEncoder&) = default;
 
@@ -96,7 +99,8 @@ class GroupEncoder {
   // that trial encodes of one block on copies of this encoder share it. Used
   // by the next EncodeBlock (which computes it itself otherwise); only for
   // that block, and at most once per block (it moves the encoder's record of
-  // the last input frame on).
+  // the last input frame on; for an intra block it restarts the models and
+  // predictors, so the next EncodeBlock must be of the same block).
   void PrepareBlock(const motion::FrameMatrix& frames, bool intra);
 
  private:
@@ -142,7 +146,7 @@ class GroupEncoder {
   };
   std::vector<ByteTry> candidates_;
   // Shared with trial copies (a cache of fixed matrices).
-  std::shared_ptr<DstBasis> basis_ = std::make_shared<DstBasis>();
+  std::shared_ptr<DstBasis> basis_;  // shared with copies
   // PrepareBlock's results: per channel the origin (an inter block's
   // anchor, an intra block's wrapped first value), the key's offset from it
   // and the m DST coefficients of the interior minus it; the DSTs of the
@@ -159,6 +163,9 @@ class GroupEncoder {
   };
   // Null when not prepared; shared, read-only, with trial copies.
   std::shared_ptr<const PreparedBlock> prepared_;
+  // PrepareBlock of an intra block has restarted the models and predictors
+  // (for the next EncodeBlock).
+  bool intra_reset_ = false;
   // Block mode: the levels of the block EncodeBlock coded, until it (or
   // FinishBlock) has reconstructed it.
   struct CodedChannel {

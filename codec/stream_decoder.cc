@@ -21,10 +21,11 @@ absl::StatusOr<std::unique_ptr<StreamDecoder>> StreamDecoder::Create(
 StreamDecoder::StreamDecoder(StreamHeader header, GroupMask groups)
     : header_(std::move(header)), groups_(groups) {
   decoders_.resize(kNumJointGroups);
+  const auto basis = std::make_shared<DstBasis>();
   for (motion::JointGroup g : motion::kAllJointGroups) {
     if (HasGroup(groups_, g)) {
       decoders_[static_cast<int>(g)] =
-          std::make_unique<GroupDecoder>(header_, g);
+          std::make_unique<GroupDecoder>(header_, g, basis);
     }
   }
 }

@@ -196,9 +196,11 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
   // A fixed quantizer needs no rate control.
   const bool fixed = config_.fixed_step_index >= 0;
   for (double t : config_.group_target_bps) per_group_ |= t > 0 && !fixed;
+  const auto basis = std::make_shared<DstBasis>();
   for (JointGroup g : motion::kAllJointGroups) {
     if (!HasGroup(header_.groups, g)) continue;
-    groups_[static_cast<int>(g)] = std::make_unique<GroupEncoder>(header_, g);
+    groups_[static_cast<int>(g)] =
+        std::make_unique<GroupEncoder>(header_, g, basis);
     if (per_group_) {
       // A group without a target of its own gets the coarsest quantizer
       // (a tiny target drives it there).
