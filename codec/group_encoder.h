@@ -145,8 +145,9 @@ class GroupEncoder {
     double gain;
   };
   std::vector<ByteTry> candidates_;
-  // Shared with trial copies (a cache of fixed matrices).
-  std::shared_ptr<DstBasis> basis_;  // shared with copies
+  // Shared with trial copies and the stream's other group coders (a cache
+  // of fixed matrices).
+  std::shared_ptr<DstBasis> basis_;
   // PrepareBlock's results: per channel the origin (an inter block's
   // anchor, an intra block's wrapped first value), the key's offset from it
   // and the m DST coefficients of the interior minus it; the DSTs of the
