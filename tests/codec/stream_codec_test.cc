@@ -839,6 +839,17 @@ TEST(JointBasisTest, TracksTheEigenvectorsOfTheResidualCovariance) {
   for (int r = 0; r < 3; ++r) EXPECT_NEAR(w[r], u[r], 1e-12);
 }
 
+// The stream header of `clip` coded in `mode` at the fixed quantizer
+// `index`, for tests of the group coders alone.
+StreamHeader FixedStepHeader(const motion::Clip& clip, CodecMode mode,
+                             int index) {
+  EncoderConfig config = Config(mode, 0);
+  config.fixed_step_index = index;
+  return StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config)
+      .value()
+      ->header();
+}
+
 // A joint's three rotation channels are coded along axes of their motion:
 // low delay along the principal axes of their past residuals, block mode
 // along the axis of the block's net turn. A joint turning about the axis
@@ -855,13 +866,9 @@ TEST(JointBasisTest, TracksTheEigenvectorsOfTheResidualCovariance) {
 // bit for bit, and the trim saves bytes for an error the bytes pay for.
 TEST(GroupEncoderTest, AByteTrimEndsPayloadsShorterForLittleError) {
   const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
-  EncoderConfig config = Config(CodecMode::kLowDelay, 0);
   const int index = IndexForStep(1.0);
-  config.fixed_step_index = index;
   const StreamHeader header =
-      StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config)
-          .value()
-          ->header();
+      FixedStepHeader(clip, CodecMode::kLowDelay, index);
   struct Cost {
     double bytes = 0;
     double payloads = 0;
@@ -924,13 +931,9 @@ TEST(GroupEncoderTest, AByteTrimEndsPayloadsShorterForLittleError) {
 // for byte, and a trial kept codes as the frame coded plainly.
 TEST(GroupEncoderTest, ATrialTakenBackLeavesNoTrace) {
   const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
-  EncoderConfig config = Config(CodecMode::kLowDelay, 0);
   const int index = IndexForStep(0.1);
-  config.fixed_step_index = index;
   const StreamHeader header =
-      StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config)
-          .value()
-          ->header();
+      FixedStepHeader(clip, CodecMode::kLowDelay, index);
   std::vector<double> recon(clip.num_channels()), plain(clip.num_channels()),
       scratch(clip.num_channels());
   std::string payload, expected;
@@ -986,12 +989,9 @@ TEST(GroupEncoderTest, ATrialTakenBackLeavesNoTrace) {
 // the decoder follows; FinishBlock without a trial pending does nothing.
 TEST(GroupEncoderTest, AFinishedBlockTrialCodesAsTheBlock) {
   const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
-  EncoderConfig config = Config(CodecMode::kBlock, 0);
-  config.fixed_step_index = IndexForStep(0.5);
+  const int base_index = IndexForStep(0.5);
   const StreamHeader header =
-      StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config)
-          .value()
-          ->header();
+      FixedStepHeader(clip, CodecMode::kBlock, base_index);
   constexpr int kFrames = 15;
   int blocks = 0, nonempty = 0;
   for (motion::JointGroup g : motion::kAllJointGroups) {
@@ -1002,7 +1002,7 @@ TEST(GroupEncoderTest, AFinishedBlockTrialCodesAsTheBlock) {
          first += kFrames) {
       const motion::FrameMatrix input = clip.frames.middleRows(first, kFrames);
       const bool intra = first % 30 == 0;
-      const int index = config.fixed_step_index + (first / kFrames) % 5 * 8;
+      const int index = base_index + (first / kFrames) % 5 * 8;
       kept->PrepareBlock(input, intra);
       auto trial = std::make_unique<GroupEncoder>(*kept);
       std::string trial_payload, payload, other;
