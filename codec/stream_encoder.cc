@@ -407,6 +407,26 @@ bool StreamEncoder::ByteTrim(int g) const {
   return rate == nullptr || rate->OnCourse(kByteTrimCourse);
 }
 
+StreamEncoder::CapFit StreamEncoder::CodeUnderCap(
+    RateController& rate, int channels, double* recon,
+    const std::function<double(int, double*)>& code_at,
+    const std::function<void()>& take_back) {
+  // Trials only when the packet could come near the cap.
+  const double cap = rate.CapBits(frames_in_);
+  if (cap >= 8 * rate.wanted_bits_per_frame() + 64) return CapFit::kFits;
+  // At the controller's index, kept if it fits.
+  const double bits = code_at(rate.step_index(), recon);
+  if (bits <= cap) return CapFit::kCoded;
+  take_back();
+  std::vector<double> scratch(channels);
+  auto bits_at = [&](int index) {
+    const double b = code_at(index, scratch.data());
+    take_back();
+    return b;
+  };
+  return CoarsenToCap(rate, cap, bits, bits_at) ? CapFit::kFits : CapFit::kSkip;
+}
+
 StreamEncoder::CapFit StreamEncoder::FitPacketToCap(
     absl::Span<const double> frame,
     std::array<std::string, kNumJointGroups>* payloads, double* recon) {
@@ -414,36 +434,22 @@ StreamEncoder::CapFit StreamEncoder::FitPacketToCap(
       config_.fixed_step_index >= 0) {
     return CapFit::kFits;
   }
-  // Trials only when the packet could come near the cap.
-  const double cap = stream_rate_->CapBits(frames_in_);
-  if (cap >= 8 * stream_rate_->wanted_bits_per_frame() + 64) {
-    return CapFit::kFits;
-  }
-  // The packet at the controller's index, kept if it fits.
-  auto code_at = [&](int index, double* out) {
-    for (int g = 0; g < kNumJointGroups; ++g) {
-      if (!groups_[g]) continue;
-      groups_[g]->set_byte_trim(ByteTrim(g));
-      groups_[g]->EncodeTrialFrame(frame.data(), index, out, &(*payloads)[g]);
-    }
-    return BuildPacket(false, 0, *payloads).size() * 8.0;
-  };
-  auto take_back = [&] {
-    for (const auto& group : groups_) {
-      if (group) group->TakeBack();
-    }
-  };
-  const double bits = code_at(stream_rate_->step_index(), recon);
-  if (bits <= cap) return CapFit::kCoded;
-  take_back();
-  std::vector<double> scratch(frame.size());
-  auto bits_at = [&](int index) {
-    const double b = code_at(index, scratch.data());
-    take_back();
-    return b;
-  };
-  return CoarsenToCap(*stream_rate_, cap, bits, bits_at) ? CapFit::kFits
-                                                         : CapFit::kSkip;
+  return CodeUnderCap(
+      *stream_rate_, static_cast<int>(frame.size()), recon,
+      [&](int index, double* out) {
+        for (int g = 0; g < kNumJointGroups; ++g) {
+          if (!groups_[g]) continue;
+          groups_[g]->set_byte_trim(ByteTrim(g));
+          groups_[g]->EncodeTrialFrame(frame.data(), index, out,
+                                       &(*payloads)[g]);
+        }
+        return BuildPacket(false, 0, *payloads).size() * 8.0;
+      },
+      [&] {
+        for (const auto& group : groups_) {
+          if (group) group->TakeBack();
+        }
+      });
 }
 
 StreamEncoder::CapFit StreamEncoder::FitGroupToCap(
@@ -451,26 +457,17 @@ StreamEncoder::CapFit StreamEncoder::FitGroupToCap(
     double* recon) {
   // Lossless mode has its group controllers but drops nothing for them.
   if (header_.mode != CodecMode::kLowDelay) return CapFit::kFits;
-  RateController& rate = *group_rate_[g];
-  const double cap = rate.CapBits(frames_in_);
-  if (cap >= 8 * rate.wanted_bits_per_frame() + 64) return CapFit::kFits;
   GroupEncoder& group = *groups_[g];
-  // What the group's controller counts: the payload and its length byte.
-  auto code_at = [&](int index, double* out) {
-    group.set_byte_trim(ByteTrim(g));
-    group.EncodeTrialFrame(frame.data(), index, out, payload);
-    return payload->empty() ? 0.0 : (payload->size() + 1) * 8.0;
-  };
-  const double bits = code_at(rate.step_index(), recon);
-  if (bits <= cap) return CapFit::kCoded;
-  group.TakeBack();
-  std::vector<double> scratch(frame.size());
-  auto bits_at = [&](int index) {
-    const double b = code_at(index, scratch.data());
-    group.TakeBack();
-    return b;
-  };
-  return CoarsenToCap(rate, cap, bits, bits_at) ? CapFit::kFits : CapFit::kSkip;
+  return CodeUnderCap(
+      *group_rate_[g], static_cast<int>(frame.size()), recon,
+      [&](int index, double* out) {
+        group.set_byte_trim(ByteTrim(g));
+        group.EncodeTrialFrame(frame.data(), index, out, payload);
+        // What the group's controller counts: the payload and its length
+        // byte.
+        return payload->empty() ? 0.0 : (payload->size() + 1) * 8.0;
+      },
+      [&] { group.TakeBack(); });
 }
 
 int StreamEncoder::BlockIndex(RateController& rate, int64_t first, int frames,

@@ -119,6 +119,12 @@ class StreamEncoder {
   // (GroupEncoder::set_byte_trim): not in a second on course to end over
   // 10 % short of its budget.
   bool ByteTrim(int g) const;
+  // The two above under `rate`: code_at(index, recon) codes the packet (or
+  // payload) on the encoders themselves and returns its bits, take_back()
+  // undoes it. `channels`: the frame's, for the coarser tries' scratch.
+  CapFit CodeUnderCap(RateController& rate, int channels, double* recon,
+                      const std::function<double(int, double*)>& code_at,
+                      const std::function<void()>& take_back);
   // Per-group targets: tells each group's controller how many of its
   // channels moved in the last second.
   void CountMovingChannels(absl::Span<const double> frame);
