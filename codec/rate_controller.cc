@@ -431,13 +431,8 @@ double RateController::RescueIndex(double index) const {
   return index;
 }
 
-void RateController::Update(int64_t bits, int frames, bool intra) {
-  if (frames <= 0) return;
-  const int coded_at = index_;
+void RateController::Account(int64_t bits, int frames, bool intra) {
   const int64_t first_frame = total_frames_;
-  // Whether the packet teaches the intra model (SetFirstIntraIsReference).
-  const bool intra_model =
-      intra && !(first_intra_is_reference_ && last_intra_frame_ < 0);
   if (intra) last_intra_frame_ = total_frames_;
   const bool warming_up = total_frames_ < sample_rate_hz_;
   total_bits_ += bits;
@@ -446,15 +441,10 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
     frames_after_first_ += frames;
   }
   total_frames_ += frames;
-  const double target_per_frame = target_bps_ / sample_rate_hz_;
-  bucket_bits_ += bits - target_per_frame * frames;
+  bucket_bits_ += bits - target_bps_ / sample_rate_hz_ * frames;
   // The first second finds the operating point; its over- or underspend is
   // not paid back afterwards (that would only swing the next seconds).
   if (warming_up && total_frames_ >= sample_rate_hz_) bucket_bits_ = 0;
-  const double seconds = frames / sample_rate_hz_;
-  // In the first second adapt three times faster.
-  const double warmup = total_frames_ < sample_rate_hz_ ? 3.0 : 1.0;
-
   const int64_t second = SecondOf(first_frame);
   if (second != second_) {
     // The second just ended, if it is one the promise covers.
@@ -467,6 +457,67 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
     second_inter_bits_ = second_inter_model_ = 0;
   }
   second_bits_ += static_cast<double>(bits);
+}
+
+double RateController::UpdateWanted(bool warming_up) {
+  const double target_per_frame = target_bps_ / sample_rate_hz_;
+  double drain_s = timing_.drain_s;
+  if (timing_.drain_to_end && end_frame_ > 0 && total_frames_ < end_frame_ &&
+      !warming_up) {
+    drain_s =
+        std::min(drain_s, static_cast<double>(end_frame_ - total_frames_) /
+                              sample_rate_hz_);
+  }
+  wanted_bits_per_frame_ =
+      target_per_frame *
+      std::clamp(
+          1.0 - bucket_bits_ / (target_per_frame * sample_rate_hz_ * drain_s),
+          0.25, 4.0);
+  return wanted_bits_per_frame_;
+}
+
+void RateController::UpdateStill(int64_t bits, int frames, bool intra) {
+  const bool intra_model =
+      intra && !(first_intra_is_reference_ && last_intra_frame_ < 0);
+  const bool warming_up = total_frames_ < sample_rate_hz_;
+  Account(bits, frames, intra);
+  const double wanted = UpdateWanted(warming_up);
+  const double seconds = frames / sample_rate_hz_;
+  if (!warming_up) still_frames_after_first_ += frames;
+  still_s_ += seconds;
+  if (!intra_model) return;
+  // The intra packet is the still stretch's whole rate: if it spends over
+  // the bits wanted for the stretch at this index, the loop moves coarser
+  // with the weight of the stretch so far; never finer.
+  intra_bits_ = intra_bits_ < 0 ? bits : 0.5 * intra_bits_ + 0.5 * bits;
+  const double share = intra_bits_ / frames_per_intra_;
+  if (share <= wanted) return;
+  const double aim = index_ + IntraGain() * std::log2(share / wanted);
+  const double weight = std::min(1.0, still_s_ / timing_.correct_s);
+  still_s_ = 0;
+  if (aim <= index_f_) return;
+  index_f_ += (aim - index_f_) * weight;
+  index_f_ = std::min(index_f_, static_cast<double>(kMaxStepIndex));
+  Rescale(std::max(index_, static_cast<int>(std::lround(index_f_))));
+}
+
+void RateController::Update(int64_t bits, int frames, bool intra, bool still) {
+  if (frames <= 0) return;
+  if (still) {
+    UpdateStill(bits, frames, intra);
+    return;
+  }
+  still_s_ = 0;
+  const int coded_at = index_;
+  // Whether the packet teaches the intra model (SetFirstIntraIsReference).
+  const bool intra_model =
+      intra && !(first_intra_is_reference_ && last_intra_frame_ < 0);
+  const bool warming_up = total_frames_ < sample_rate_hz_;
+  Account(bits, frames, intra);
+  const double seconds = frames / sample_rate_hz_;
+  // In the first second adapt three times faster.
+  const double warmup = total_frames_ < sample_rate_hz_ ? 3.0 : 1.0;
+
   if (!intra && inter_long_ >= 0) {
     second_inter_bits_ += static_cast<double>(bits);
     second_inter_model_ += inter_long_ * frames;
@@ -503,19 +554,7 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
       intra_bits_ < 0 ? 0.0 : intra_bits_ / frames_per_intra_;
   const double expected =
       std::max(inter * (1.0 - 1.0 / frames_per_intra_) + intra_share, 1e-3);
-  double drain_s = timing_.drain_s;
-  if (timing_.drain_to_end && end_frame_ > 0 && total_frames_ < end_frame_ &&
-      !warming_up) {
-    drain_s =
-        std::min(drain_s, static_cast<double>(end_frame_ - total_frames_) /
-                              sample_rate_hz_);
-  }
-  const double wanted =
-      target_per_frame *
-      std::clamp(
-          1.0 - bucket_bits_ / (target_per_frame * sample_rate_hz_ * drain_s),
-          0.25, 4.0);
-  wanted_bits_per_frame_ = wanted;
+  const double wanted = UpdateWanted(warming_up);
   inter_gain_ = std::clamp(8.0 * expected / gain_channels_, kMinGain, kMaxGain);
   // The slow loop: towards the index at which the model spends `wanted`.
   const double aim = index_ + inter_gain_ * std::log2(expected / wanted);
@@ -545,19 +584,21 @@ void RateController::Update(int64_t bits, int frames, bool intra) {
   // of 2 or 3 s is judged too), the packets, coded at (or within 4 steps of,
   // as the guard nudges) the coarsest quantizer on average, still spent
   // over 5 % more than the target, or at the finest over 5 % less.
-  if (!warming_up) {
-    for (ReachWindow& w : windows_) {
-      if (w.s < -1e-9) {
-        w.s += seconds;  // not open yet
-        if (w.s > -1e-9) w.s = 0;
-        continue;
-      }
-      w.s += seconds;
-      w.bits += static_cast<double>(bits);
-      w.index_s += coded_at * seconds;
-      if (w.s >= 1.0) JudgeReach(w, w.bits / w.s);
-      if (w.s >= 2.0) w = ReachWindow{};
+  if (!warming_up) UpdateReach(bits, seconds, coded_at);
+}
+
+void RateController::UpdateReach(int64_t bits, double seconds, int coded_at) {
+  for (ReachWindow& w : windows_) {
+    if (w.s < -1e-9) {
+      w.s += seconds;  // not open yet
+      if (w.s > -1e-9) w.s = 0;
+      continue;
     }
+    w.s += seconds;
+    w.bits += static_cast<double>(bits);
+    w.index_s += coded_at * seconds;
+    if (w.s >= 1.0) JudgeReach(w, w.bits / w.s);
+    if (w.s >= 2.0) w = ReachWindow{};
   }
 }
 
@@ -587,6 +628,12 @@ void RateController::EndOfStream() {
                         sample_rate_hz_ / frames_after_first_;
     for (const ReachWindow& w : windows_) {
       if (w.s >= kLastReachWindowS) JudgeReach(w, mean);
+    }
+    // A held pose spends only its intra packets: a mean over 5 % under the
+    // target, with no other report, is the held pose's.
+    if (reach_ == Reach::kWithin && still_frames_after_first_ > 0 &&
+        mean < 0.95 * target_bps_) {
+      reach_ = Reach::kHeldStill;
     }
   }
   // A window at the edge of the range spent over (or under) the target, but

@@ -111,6 +111,9 @@ class RateController {
                  int channels, RateControllerTiming timing);
 
   int step_index() const { return index_; }
+  // The rate loop's own index, which the guard and the rescue bend for
+  // the rest of a second (step_index()).
+  double loop_index() const { return index_f_; }
   double target_bps() const { return target_bps_; }
 
   // The channels under this controller whose input moved in the last second
@@ -188,8 +191,26 @@ class RateController {
   // second to guard (the first, or before a packet of the second).
   bool OnCourse(double fraction) const;
 
-  // Accounts for one packet of `bits` covering `frames` frames.
-  void Update(int64_t bits, int frames, bool intra);
+  // Accounts for one packet of `bits` covering `frames` frames. `still`:
+  // the packet's input frames equal the frame before on every channel this
+  // controller codes (a held pose, a paused or frozen source). Such a
+  // packet says little of the rate curve of the motion: a predicted packet
+  // of it spends nothing at the index the pose was coded at (a finer one
+  // only refines the pose, once). Its bits count (the budget, the second,
+  // the mean), but a still predicted packet moves neither the bit model nor
+  // the index, and the out-of-reach windows skip it; a still
+  // intra packet teaches the intra model and, if it spends more than the
+  // bits wanted for the frames up to the next intra packet, moves the
+  // loop's index coarser with the weight of the still stretch so far
+  // (it is the stretch's whole rate), never finer. Without this the loop
+  // took the empty packets of a held pose for a rate curve that spends
+  // nothing and ran its index to the finest quantizer: cmu_01_01 (120 Hz)
+  // with its first frame held 3 s, at 1500 bit/s, then spent a predicted
+  // packet of 3080 bits at index 0 where the motion starts, jumped to the
+  // coarsest, and its rescaled models (2^38 apart) held it there: 1722
+  // bit/s after the first second, 11 of 23 seconds over 25 %, and a false
+  // report of the coarsest quantizer's reach.
+  void Update(int64_t bits, int frames, bool intra, bool still = false);
 
   // The stream's first frame is its reference pose (EncoderConfig::
   // reference_pose), so the first intra packet codes almost nothing but
@@ -246,7 +267,10 @@ class RateController {
   // has only so many bits: the bundled clips at 30 Hz need under 50 kbit/s
   // at the finest quantizer). The last such window decides; EndOfStream
   // confirms it against the mean.
-  enum class Reach { kWithin, kBelowCoarsest, kAboveFinest };
+  // kHeldStill: the mean after the first second ended over 5 % under the
+  // target, with no other report, on input that held still after its
+  // first second (Update's `still`): those frames cannot spend it.
+  enum class Reach { kWithin, kBelowCoarsest, kAboveFinest, kHeldStill };
   Reach reach() const { return reach_; }
   // The stream has ended: the last window, if it is shorter than 1 s (a
   // window is judged from 1 s on) but at least kLastReachWindowS long, is
@@ -277,6 +301,10 @@ class RateController {
   // 13148 bit/s where that quantizer spends 15865 after the first second),
   // else from the start.
   double measured_bps() const;
+  // Seconds of still input after the first second (Update's `still`).
+  double still_seconds() const {
+    return static_cast<double>(still_frames_after_first_) / sample_rate_hz_;
+  }
 
  private:
   // The rest of the current calendar second, if there is one to guard.
@@ -320,6 +348,13 @@ class RateController {
   // second only the lower edge: jumping finer still brings a short clip to
   // the finest quantizer in time to judge its reach).
   double RescueIndex(double index) const;
+  // Update's parts: the bits' accounting (the budget, the second, the
+  // mean); the bits wanted per frame from the bucket; a still packet's
+  // update; the out-of-reach windows.
+  void Account(int64_t bits, int frames, bool intra);
+  double UpdateWanted(bool warming_up);
+  void UpdateStill(int64_t bits, int frames, bool intra);
+  void UpdateReach(int64_t bits, double seconds, int coded_at);
   // Moves index_ to `index`, rescaling the bit models to it.
   void Rescale(int index);
   double IntraGain() const;
@@ -356,6 +391,11 @@ class RateController {
   int64_t bits_after_first_ = 0;  // of packets starting after the first 1 s
   int64_t frames_after_first_ = 0;
   int seconds_outside_ = 0;  // ended, from second 2 on, outside 25 %
+  // Seconds of still packets since the last packet that was not still (or
+  // the last still intra packet that moved the loop), and the still frames
+  // after the first second.
+  double still_s_ = 0;
+  int64_t still_frames_after_first_ = 0;
   int64_t total_frames_ = 0;
   // The 2 s windows (after the first second) of the out-of-reach test:
   // seconds, bits, and the sum of index x seconds. Two, the second opening

@@ -28,6 +28,17 @@ namespace {
 // 0 of 135; 10, 15 Hz 1.246 / 1.233, 2 / 2 of 81, 2 / 2 of 1054 seconds
 // outside 25 % (all other sets 0 seconds outside).
 constexpr double kByteTrimCourse = 0.9;
+// A low-delay packet is tried against its second's cap when its index is
+// over this many units finer than the rate loop's, however much room the
+// cap leaves: a guard or rescue jump finer follows a bit model that may not
+// hold so far from where it was learned. The bundled clip with its first
+// frame held 3 s and no reference pose, at 1500 bit/s: the first moving
+// packet sent nothing, the model of one empty packet had the rescue jump
+// from index 208 to 0, and the next packet spent 2912 bits, the second
+// 3200 (+113 %); trying every packet instead of those near the cap costs
+// 4 to 10 % more encoding instructions and changed no byte of the
+// development clips.
+constexpr double kTrialJump = 16.0;
 
 // The longest block EncoderConfig::block_duration_s allows.
 int MaxBlockFrames(double sample_rate_hz, double block_duration_s) {
@@ -245,6 +256,13 @@ std::string StreamEncoder::rate_warning() const {
                                      static_cast<JointGroup>(warning_group_)));
   }
   if (rate == nullptr) return "";
+  if (rate->reach() == RateController::Reach::kHeldStill) {
+    return absl::StrFormat(
+        "target %.0f bit/s is more than %s spends: its input held still for "
+        "%.1f s after the first second, where only intra packets cost bits; "
+        "reaching about %.0f bit/s",
+        rate->target_bps(), who, rate->still_seconds(), rate->measured_bps());
+  }
   const bool above = rate->reach() == RateController::Reach::kAboveFinest;
   return absl::StrFormat(
       "target %.0f bit/s is %s what %s needs at the %s quantizer; reaching "
@@ -266,16 +284,24 @@ void StreamEncoder::AccountPacket(
   if (header_.mode == CodecMode::kLossless) return;
   if (stream_rate_) {
     stream_rate_->Update(static_cast<int64_t>(packet.bytes.size()) * 8,
-                         packet.num_frames, packet.intra);
+                         packet.num_frames, packet.intra, StreamStill());
   }
   for (int g = 0; g < kNumJointGroups; ++g) {
     if (!group_rate_[g]) continue;
     // A group's share of the packet: its payload plus its length byte.
     const int64_t bytes = static_cast<int64_t>(payloads[g].size()) +
                           (payloads[g].empty() ? 0 : 1);
-    group_rate_[g]->Update(bytes * 8, packet.num_frames, packet.intra);
+    group_rate_[g]->Update(bytes * 8, packet.num_frames, packet.intra,
+                           still_[g]);
   }
   NoteReach();
+}
+
+bool StreamEncoder::StreamStill() const {
+  for (int g = 0; g < kNumJointGroups; ++g) {
+    if (groups_[g] && !still_[g]) return false;
+  }
+  return true;
 }
 
 void StreamEncoder::NoteReach() {
@@ -323,7 +349,7 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
       }
     }
   }
-  CountMovingChannels(frame);
+  TrackInput(frame);
   if (header_.mode == CodecMode::kBlock) {
     if (block_fill_ == 0) {
       block_target_ = BlockFramesFrom(
@@ -376,10 +402,10 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   return absl::OkStatus();
 }
 
-void StreamEncoder::CountMovingChannels(absl::Span<const double> frame) {
-  if (!per_group_) return;
+void StreamEncoder::TrackInput(absl::Span<const double> frame) {
   const int channels = static_cast<int>(frame.size());
-  if (previous_input_.empty()) {
+  const bool first = previous_input_.empty();
+  if (first) {
     previous_input_.assign(frame.begin(), frame.end());
     last_moved_.assign(channels, std::numeric_limits<int64_t>::min() / 2);
   }
@@ -387,6 +413,18 @@ void StreamEncoder::CountMovingChannels(absl::Span<const double> frame) {
     if (frame[c] != previous_input_[c]) last_moved_[c] = frames_in_;
     previous_input_[c] = frame[c];
   }
+  // A block's packet is still if each of its frames is.
+  const bool opens_packet =
+      header_.mode != CodecMode::kBlock || block_fill_ == 0;
+  for (JointGroup g : motion::kAllJointGroups) {
+    bool still = !first;
+    for (int c : header_.skeleton.group_channels(g)) {
+      still &= last_moved_[c] != frames_in_;
+    }
+    bool& s = still_[static_cast<int>(g)];
+    s = opens_packet ? still : s && still;
+  }
+  if (!per_group_) return;
   const double window = header_.sample_rate_hz;  // one second of frames
   for (JointGroup g : motion::kAllJointGroups) {
     RateController* rate = group_rate_[static_cast<int>(g)].get();
@@ -411,9 +449,14 @@ StreamEncoder::CapFit StreamEncoder::CodeUnderCap(
     RateController& rate, int channels, double* recon,
     const std::function<double(int, double*)>& code_at,
     const std::function<void()>& take_back) {
-  // Trials only when the packet could come near the cap.
+  // Trials only when the packet could come near the cap, or when the index
+  // is far finer than the loop's (a jump on a model that may not hold
+  // there).
   const double cap = rate.CapBits(frames_in_);
-  if (cap >= 8 * rate.wanted_bits_per_frame() + 64) return CapFit::kFits;
+  const bool jumped = rate.step_index() < rate.loop_index() - kTrialJump;
+  if (!jumped && cap >= 8 * rate.wanted_bits_per_frame() + 64) {
+    return CapFit::kFits;
+  }
   // At the controller's index, kept if it fits.
   const double bits = code_at(rate.step_index(), recon);
   if (bits <= cap) return CapFit::kCoded;

@@ -125,9 +125,14 @@ class StreamEncoder {
   CapFit CodeUnderCap(RateController& rate, int channels, double* recon,
                       const std::function<double(int, double*)>& code_at,
                       const std::function<void()>& take_back);
-  // Per-group targets: tells each group's controller how many of its
-  // channels moved in the last second.
-  void CountMovingChannels(absl::Span<const double> frame);
+  // Notes, per group, whether `frame` equals the input frame before it on
+  // every channel of the group (still_, over a block in block mode: see
+  // RateController::Update), and with per-group targets tells each group's
+  // controller how many of its channels moved in the last second.
+  void TrackInput(absl::Span<const double> frame);
+  // Whether the packet being made is still for the stream's controller:
+  // every coded group still.
+  bool StreamStill() const;
   void EmitBlock(std::vector<EncodedPacket>* out);
   // Block mode: the index for the block of `frames` frames from `first`
   // under `rate`, tried with `bits_at` (its size at an index); sets it as
@@ -165,10 +170,13 @@ class StreamEncoder {
     return a;
   }();
   int64_t total_bytes_ = 0;
-  // Per-group targets: the last input frame and, per channel, the last frame
-  // at which it changed (RateController::SetGainChannels).
+  // The last input frame and, per channel, the last frame at which it
+  // changed (per-group targets: RateController::SetGainChannels).
   std::vector<double> previous_input_;
   std::vector<int64_t> last_moved_;
+  // Per group: the packet being made (the frame, or every frame of the
+  // block so far) repeats the input before it.
+  std::array<bool, motion::kNumJointGroups> still_{};
   static constexpr int kNoWarning = -2;
   static constexpr int kStreamWarning = -1;
   int warning_group_ = kNoWarning;  // the group whose target is out of reach

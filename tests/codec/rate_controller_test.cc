@@ -211,5 +211,73 @@ TEST(SecondBoundaryTest, ANewSecondGoesBackTowardsTheLoopsIndex) {
   EXPECT_GE(rate.step_index(), bent - 16);  // the loop's index is 204
 }
 
+// A held pose (a paused or frozen source): the predicted packets of input
+// equal to the frame before spend nothing at the index they are coded at,
+// which the loop took for a rate curve that spends nothing and ran its
+// index to the finest quantizer; at the first moving frame a predicted
+// packet of 3080 bits went out there (cmu_01_01 with its first frame held 3
+// s, at 1500 bit/s). Marked still, they move neither the models nor the
+// index; a still intra packet moves it coarser if it spends more than its
+// share, never finer.
+TEST(StillInputTest, AHeldPoseHoldsTheIndex) {
+  auto settle = [](RateController& rate) {
+    FirstSecondOnTarget(rate);
+    rate.Update(1100, 1, /*intra=*/true);
+    for (int f = 31; f < 60; ++f) rate.Update(69, 1, false);
+  };
+  // Three seconds of a held pose whose intra packets cost `intra_bits`.
+  auto hold = [](RateController& rate, int64_t intra_bits, bool still) {
+    for (int f = 60; f < 150; ++f) {
+      const bool intra = f % 30 == 0;
+      rate.Update(intra ? intra_bits : 0, 1, intra, still);
+    }
+  };
+  RateController marked = LowDelayController(0);
+  RateController unmarked = LowDelayController(0);
+  settle(marked);
+  settle(unmarked);
+  const int steady = marked.step_index();
+  ASSERT_EQ(unmarked.step_index(), steady);
+  hold(marked, 200, true);
+  hold(unmarked, 200, false);
+  EXPECT_EQ(marked.step_index(), steady);
+  EXPECT_LT(unmarked.step_index(), steady - 40);  // towards the finest
+  // The bits still count: after the first second, 3101 bits in second 1
+  // and 200 in each held one.
+  EXPECT_NEAR(marked.measured_bps(), (1100 + 69 * 29 + 3 * 200) / 4.0, 1e-9);
+
+  // Intra packets of the held pose at three times a second's budget: the
+  // stretch's whole rate is theirs, and the index moves coarser.
+  RateController costly = LowDelayController(0);
+  settle(costly);
+  hold(costly, 9000, true);
+  EXPECT_GT(costly.step_index(), steady + 20);
+}
+
+// A stream that ends in a long held pose spends under its target at every
+// quantizer: the mean's miss is reported as the held pose's.
+TEST(StillInputTest, AMeanMissedOnAHeldPoseIsReported) {
+  RateController rate = LowDelayController(150);
+  FirstSecondOnTarget(rate);
+  rate.Update(1100, 1, /*intra=*/true);
+  for (int f = 31; f < 60; ++f) rate.Update(69, 1, false);
+  for (int f = 60; f < 150; ++f) {
+    const bool intra = f % 30 == 0;
+    rate.Update(intra ? 300 : 0, 1, intra, /*still=*/true);
+  }
+  rate.EndOfStream();
+  EXPECT_EQ(rate.reach(), RateController::Reach::kHeldStill);
+  EXPECT_NEAR(rate.still_seconds(), 3.0, 1e-9);
+
+  // Without the held pose the same spend is the finest quantizer's or
+  // nothing said; here the windows never saw the index at an edge.
+  RateController moving = LowDelayController(150);
+  FirstSecondOnTarget(moving);
+  for (int f = 30; f < 150; ++f)
+    moving.Update(f % 30 == 0 ? 1100 : 69, 1, f % 30 == 0);
+  moving.EndOfStream();
+  EXPECT_EQ(moving.reach(), RateController::Reach::kWithin);
+}
+
 }  // namespace
 }  // namespace mocast::codec

@@ -664,6 +664,84 @@ TEST(StreamCodecTest, AReportOfReachStandsOnlyIfTheMeanMissed) {
   }
 }
 
+// `clip` with frame `at` held for `seconds` more (a held pose, a paused
+// source): its copies follow it.
+motion::Clip HoldFrame(const motion::Clip& clip, int at, double seconds) {
+  const int held = static_cast<int>(std::lround(seconds * clip.sample_rate_hz));
+  motion::Clip out = clip;
+  out.frames.resize(clip.num_frames() + held, clip.num_channels());
+  out.frames.topRows(at + 1) = clip.frames.topRows(at + 1);
+  out.frames.middleRows(at + 1, held) = clip.frames.row(at).replicate(held, 1);
+  out.frames.bottomRows(clip.num_frames() - at - 1) =
+      clip.frames.bottomRows(clip.num_frames() - at - 1);
+  return out;
+}
+
+// A held pose, before the motion or in a pause: its predicted packets
+// spend nothing at the index they are coded at, and the rate loop took
+// that for a rate curve that spends nothing. cmu_01_01 with its first frame
+// held 3 s at 1500 bit/s spent 1722 bit/s after the first second in low
+// delay, 11 of 23 seconds over 25 %, with a false report of the coarsest
+// quantizer's reach; the bundled clip so held, 2075 bit/s and 9 of 9 (its
+// first frame the reference pose, as mocast encode and ingest give it; with
+// no reference pose, a second of 3200 bits where the motion starts); block
+// mode landed the mean but reported the finest quantizer's reach. Now the
+// mean lands, every whole second after the first two that holds no still
+// frame is within 25 %, and nothing is reported.
+TEST(StreamCodecTest, AHeldPoseLeavesTheRateOfTheMotionAlone) {
+  const motion::Clip bundled = BundledClip();
+  for (double rate : {30.0, 120.0}) {
+    const motion::Clip clip = motion::Resample(bundled, rate).value();
+    for (const int at : {0, static_cast<int>(4 * rate)}) {
+      const motion::Clip held = HoldFrame(clip, at, 3.0);
+      const int last_still = at + static_cast<int>(std::lround(3 * rate));
+      for (const auto& [mode, reference] :
+           {std::pair{CodecMode::kLowDelay, false},
+            std::pair{CodecMode::kLowDelay, true},
+            std::pair{CodecMode::kBlock, false},
+            std::pair{CodecMode::kBlock, true}}) {
+        SCOPED_TRACE(absl::StrCat(rate, " Hz, held at frame ", at, ", ",
+                                  CodecModeName(mode),
+                                  reference ? ", first frame reference" : ""));
+        EncoderConfig config = Config(mode, 1500);
+        config.total_frames = held.num_frames();
+        if (reference) config.reference_pose = FirstFrameReference(held);
+        const Encoded e = Encode(held, config);
+        EXPECT_TRUE(e.warning.empty()) << e.warning;
+        EXPECT_NEAR(MeanAfterFirstSecond(e, held), 1500, 0.05 * 1500);
+        const int seconds = static_cast<int>(held.duration_s());
+        std::vector<double> bits(seconds + 1, 0.0);
+        for (const Packet& p : e.packets) {
+          bits[static_cast<int>(p.first_frame / rate)] += p.bytes.size() * 8.0;
+        }
+        for (int s = 2; s < seconds; ++s) {
+          const bool still = s * rate <= last_still && (s + 1) * rate > at + 1;
+          if (!still) {
+            EXPECT_NEAR(bits[s], 1500, 0.25 * 1500) << "second " << s;
+          }
+        }
+        EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+      }
+    }
+  }
+}
+
+// A pose held for most of a clip: its seconds spend only intra packets at
+// any quantizer, the mean after the first second cannot land, and the
+// encoder says why.
+TEST(StreamCodecTest, ATargetAHeldPoseCannotSpendIsReported) {
+  const motion::Clip clip =
+      HoldFrame(BundledClipCut(30, 3.0), 60, 5.0);  // 8 s, 5 of them held
+  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+    SCOPED_TRACE(CodecModeName(mode));
+    EncoderConfig config = Config(mode, 6000);
+    config.total_frames = clip.num_frames();
+    const Encoded e = Encode(clip, config);
+    EXPECT_LT(MeanAfterFirstSecond(e, clip), 0.95 * 6000);
+    EXPECT_THAT(e.warning, HasSubstr("its input held still for"));
+  }
+}
+
 // A target just above what the finest quantizer spends (6 % over its mean
 // after the first second), on clips of 2.6 to 2.9 s at 10 and 15 Hz: every
 // 2 s window opens with an intra packet that lifts its bits over 95 % of the
