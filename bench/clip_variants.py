@@ -16,10 +16,17 @@ on motion the code was not tuned on:
          wraps through +-180
   tail   the frames from 40 % of the clip on (a cut that starts mid-motion)
 
-  python3 bench/clip_variants.py OUT_DIR [BVH_DIR]
+With --held, instead, two variants with a pose held still (input frames
+that repeat the one before, exactly: a pause, a frozen source), which the
+rate controller treats apart (RateController::Update's `still`):
+
+  hold   the first frame held for 3 s before the motion
+  pause  the frame at 40 % of the clip held for 3 s
+
+  python3 bench/clip_variants.py [--held] OUT_DIR [BVH_DIR]
 BVH_DIR defaults to ../shared/data/bvh; every `.bvh` there gets the six
-variants `<name>.<variant>.bvh` in OUT_DIR (created). Deterministic (seeded).
-Then, for example:
+(or two) variants `<name>.<variant>.bvh` in OUT_DIR (created).
+Deterministic (seeded). Then, for example:
   BVH_DIR=OUT_DIR LENGTH=1 python3 bench/rate_control_loss.py low-delay
 """
 import os
@@ -80,19 +87,31 @@ def variants(hierarchy, frame_time, frames, channels, rng):
     yield 'tail', frame_time, frames[int(0.4 * len(frames)):]
 
 
+def held_variants(frame_time, frames):
+    held = int(round(3.0 / frame_time))
+    yield 'hold', frame_time, [frames[0]] * held + frames
+    at = int(0.4 * len(frames))
+    yield 'pause', frame_time, frames[:at + 1] + [frames[at]] * held + frames[
+        at + 1:]
+
+
 def main():
-    if len(sys.argv) < 2:
+    args = sys.argv[1:]
+    held = '--held' in args
+    args = [a for a in args if a != '--held']
+    if not args:
         sys.exit(__doc__)
-    out = sys.argv[1]
-    src = sys.argv[2] if len(sys.argv) > 2 else os.path.join(
+    out = args[0]
+    src = args[1] if len(args) > 1 else os.path.join(
         os.path.dirname(ROOT), 'shared/data/bvh')
     os.makedirs(out, exist_ok=True)
     rng = random.Random(20261218)
     for name in sorted(f for f in os.listdir(src) if f.endswith('.bvh')):
         hierarchy, frame_time, frames, channels = read_bvh(
             os.path.join(src, name))
-        for tag, t, rows in variants(hierarchy, frame_time, frames, channels,
-                                     rng):
+        made = (held_variants(frame_time, frames) if held else variants(
+            hierarchy, frame_time, frames, channels, rng))
+        for tag, t, rows in made:
             write_bvh(os.path.join(out, '%s.%s.bvh' % (name[:-4], tag)),
                       hierarchy, t, rows)
 
