@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "codec/group_coder_shared.h"
 
@@ -95,6 +96,51 @@ double InitialIndex(double target_bps, double sample_rate_hz, int channels) {
 // exp2(-delta / gain): how the bits of a packet scale when the index moves
 // by delta units.
 double Scale(double delta, double gain) { return std::exp2(-delta / gain); }
+
+// `bits` (over `channels` channels) moved `delta` index units along the rate
+// curve whose gain is 8 x the bits per channel-sample u (kMinGain..kMaxGain):
+// d log2(bits) / d index = -1 / gain(u). Between the clamps u falls linearly
+// (ln 2 / 8 a unit), beyond them exponentially. Unlike a scale by the gain
+// at the start, a move there and back returns the same bits.
+double AlongCurve(double bits, double delta, int channels) {
+  constexpr double kLow = kMinGain / 8.0, kHigh = kMaxGain / 8.0;
+  constexpr double kSlope = std::numbers::ln2 / 8.0;  // u per unit, between
+  double u = bits / channels;
+  if (!(u > 0)) return bits;
+  // Coarser (delta > 0) lowers u; each region takes what it can.
+  double left = delta;
+  while (left != 0) {
+    const bool coarser = left > 0;
+    const double d = std::abs(left);
+    double room;  // units to the region's edge in this direction
+    if (u > kHigh || (u == kHigh && !coarser)) {
+      room = coarser ? kMaxGain * std::log2(u / kHigh)
+                     : std::numeric_limits<double>::infinity();
+      if (d <= room) {
+        u *= std::exp2(-left / kMaxGain);
+        break;
+      }
+      u = kHigh;
+    } else if (u > kLow || (u == kLow && !coarser)) {
+      room = (coarser ? u - kLow : kHigh - u) / kSlope;
+      if (d <= room) {
+        u -= left * kSlope;
+        break;
+      }
+      u = coarser ? kLow : kHigh;
+    } else {
+      room = coarser ? std::numeric_limits<double>::infinity()
+                     : kMinGain * std::log2(kLow / u);
+      if (d <= room) {
+        u *= std::exp2(-left / kMinGain);
+        break;
+      }
+      u = kLow;
+    }
+    left -= coarser ? room : -room;
+  }
+  return u * channels;
+}
 }  // namespace
 
 int64_t FirstFrameOfSecond(int64_t second, double sample_rate_hz) {
@@ -278,14 +324,24 @@ void RateController::SetIndex(int index) {
 void RateController::Rescale(int index) {
   const int delta = index - index_;
   if (delta == 0) return;
-  if (inter_long_ > 0) {
+  // Per-group low-delay targets keep the scale by the gain at the start
+  // (SetSparseRescale): along the curve, their intra models measured worse
+  // (group_rate_accuracy.py low-delay, LENGTH=1: 2 -> 4 of 310 means outside
+  // 5 %, on the 54 variants 98 -> 102 of 1980).
+  if (sparse_rescale_) {
     const double scale = Scale(delta, inter_gain_);
-    inter_long_ *=
-        sparse_rescale_
-            ? std::pow(scale, std::max(occupancy_, kSparseRescaleFloor))
-            : scale;
+    if (inter_long_ > 0) {
+      inter_long_ *= std::pow(scale, std::max(occupancy_, kSparseRescaleFloor));
+    }
+    if (intra_bits_ > 0) intra_bits_ *= Scale(delta, IntraGain());
+  } else {
+    if (inter_long_ > 0) {
+      inter_long_ = AlongCurve(inter_long_, delta, gain_channels_);
+    }
+    if (intra_bits_ > 0) {
+      intra_bits_ = AlongCurve(intra_bits_, delta, channels_);
+    }
   }
-  if (intra_bits_ > 0) intra_bits_ *= Scale(delta, IntraGain());
   index_ = index;
 }
 

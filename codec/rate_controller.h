@@ -9,8 +9,16 @@
 // unit scales the bits by 2^(-1/gain), gain = 8 x bits per channel-sample
 // (6..64; for intra packets from their own bits; with per-group targets the
 // channels counted are those that moved, SetGainChannels). When the index
-// moves, the averages are rescaled to the new index by that model, so bits
-// measured at different indices stay comparable.
+// moves, the averages are moved to the new index along that curve
+// (integrated over the move, so that a move there and back returns the same
+// bits), so bits measured at different indices stay comparable. (Scaled by
+// the gain at the start of each move, a model that moved finer at a small
+// gain and back at the larger gain it had grown to came back larger: where
+// the packets sent nothing, the guard's and the rescue's moves finer and
+// back grew it without end, and the index stuck at the coarsest: the
+// Bandai Namco dance with its first frame held 3 s at 500 bit/s spent 313
+// bit/s after the first second, reported below the coarsest quantizer's
+// reach; iclone-cmu_005_02 so held at 30 Hz and 1500 bit/s, 850.)
 //
 // The index starts where the target's bits per channel-sample put the
 // median development clip (1 bit at a 1 degree step, 14 index units finer per
@@ -114,6 +122,10 @@ class RateController {
   // The rate loop's own index, which the guard and the rescue bend for
   // the rest of a second (step_index()).
   double loop_index() const { return index_f_; }
+  // The bit models at step_index(): bits per predicted frame and per intra
+  // packet (negative before the first).
+  double inter_bits() const { return inter_long_; }
+  double intra_bits() const { return intra_bits_; }
   double target_bps() const { return target_bps_; }
 
   // The channels under this controller whose input moved in the last second

@@ -279,5 +279,39 @@ TEST(StillInputTest, AMeanMissedOnAHeldPoseIsReported) {
   EXPECT_EQ(moving.reach(), RateController::Reach::kWithin);
 }
 
+// When the index moves, the bit models move along the rate curve: moves
+// there and back return them where they were, whatever the packets coded
+// between (at what the model expects: nothing learned). Scaled by the gain
+// at the start of each move instead, a model that went finer at a small
+// gain came back at the larger gain it had grown to, larger each time;
+// where packets sent nothing, the guard's moves finer and back grew it
+// without end and the index stuck at the coarsest (the Bandai Namco dance
+// with its first frame held 3 s, at 500 bit/s: 313 bit/s after the first
+// second).
+TEST(RescaleTest, MovesThereAndBackLeaveTheModelsAlone) {
+  // 3 bits per channel-sample: the gain follows the bits.
+  RateController rate(9000, 30, 30, 100, RateControllerTiming::LowDelay());
+  rate.Update(1200, 1, /*intra=*/true);
+  for (int f = 1; f < 30; ++f) rate.Update(300, 1, false);
+  rate.SetIndex(114);  // room both ways
+  const double inter_bits = rate.inter_bits();
+  const double intra_bits = rate.intra_bits();
+  ASSERT_GT(inter_bits, 0);
+  for (const int away : {-60, -24, 9, 40}) {
+    rate.CodeNextAt(114 + away);
+    for (int k = 0; k < 3; ++k) {
+      rate.Update(std::llround(rate.inter_bits()), 1, false);
+    }
+    rate.CodeNextAt(114);
+    EXPECT_NEAR(rate.inter_bits(), inter_bits, 1e-3 * inter_bits) << away;
+    EXPECT_NEAR(rate.intra_bits(), intra_bits, 1e-3 * intra_bits) << away;
+  }
+  // Finer means more bits, coarser fewer.
+  rate.CodeNextAt(94);
+  EXPECT_GT(rate.inter_bits(), 1.2 * inter_bits);
+  rate.CodeNextAt(134);
+  EXPECT_LT(rate.inter_bits(), inter_bits / 1.2);
+}
+
 }  // namespace
 }  // namespace mocast::codec

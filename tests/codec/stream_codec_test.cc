@@ -726,6 +726,24 @@ TEST(StreamCodecTest, AHeldPoseLeavesTheRateOfTheMotionAlone) {
   }
 }
 
+// At 24 Hz and 500 / 750 bit/s the bundled clip with its first frame held
+// 3 s ended 5.2 / 5.7 % under after the first second, reported as the held
+// pose's: the bit model grew each time the index went finer and back
+// (RescaleTest). Now within 5 %.
+TEST(StreamCodecTest, AHeldPoseLandsTheMeanAtLowRates) {
+  const motion::Clip clip =
+      HoldFrame(motion::Resample(BundledClip(), 24).value(), 0, 3.0);
+  for (double target : {500.0, 750.0}) {
+    SCOPED_TRACE(target);
+    EncoderConfig config = Config(CodecMode::kLowDelay, target);
+    config.total_frames = clip.num_frames();
+    config.reference_pose = FirstFrameReference(clip);
+    const Encoded e = Encode(clip, config);
+    EXPECT_TRUE(e.warning.empty()) << e.warning;
+    EXPECT_NEAR(MeanAfterFirstSecond(e, clip), target, 0.05 * target);
+  }
+}
+
 // A pose held for most of a clip: its seconds spend only intra packets at
 // any quantizer, the mean after the first second cannot land, and the
 // encoder says why.
