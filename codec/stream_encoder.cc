@@ -403,27 +403,31 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
 }
 
 void StreamEncoder::TrackInput(absl::Span<const double> frame) {
-  const int channels = static_cast<int>(frame.size());
   const bool first = previous_input_.empty();
   if (first) {
     previous_input_.assign(frame.begin(), frame.end());
-    last_moved_.assign(channels, std::numeric_limits<int64_t>::min() / 2);
-  }
-  for (int c = 0; c < channels; ++c) {
-    if (frame[c] != previous_input_[c]) last_moved_[c] = frames_in_;
-    previous_input_[c] = frame[c];
+    if (per_group_) {
+      last_moved_.assign(frame.size(), std::numeric_limits<int64_t>::min() / 2);
+    }
   }
   // A block's packet is still if each of its frames is.
   const bool opens_packet =
       header_.mode != CodecMode::kBlock || block_fill_ == 0;
   for (JointGroup g : motion::kAllJointGroups) {
-    bool still = !first;
-    for (int c : header_.skeleton.group_channels(g)) {
-      still &= last_moved_[c] != frames_in_;
-    }
+    const std::vector<int>& channels = header_.skeleton.group_channels(g);
+    const bool still =
+        !first && std::all_of(channels.begin(), channels.end(), [&](int c) {
+          return frame[c] == previous_input_[c];
+        });
     bool& s = still_[static_cast<int>(g)];
     s = opens_packet ? still : s && still;
   }
+  if (per_group_) {
+    for (size_t c = 0; c < frame.size(); ++c) {
+      if (frame[c] != previous_input_[c]) last_moved_[c] = frames_in_;
+    }
+  }
+  std::copy(frame.begin(), frame.end(), previous_input_.begin());
   if (!per_group_) return;
   const double window = header_.sample_rate_hz;  // one second of frames
   for (JointGroup g : motion::kAllJointGroups) {

@@ -170,8 +170,8 @@ class StreamEncoder {
     return a;
   }();
   int64_t total_bytes_ = 0;
-  // The last input frame and, per channel, the last frame at which it
-  // changed (per-group targets: RateController::SetGainChannels).
+  // The last input frame and, with per-group targets, per channel the last
+  // frame at which it changed (RateController::SetGainChannels).
   std::vector<double> previous_input_;
   std::vector<int64_t> last_moved_;
   // Per group: the packet being made (the frame, or every frame of the
