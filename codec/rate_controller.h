@@ -11,7 +11,9 @@
 // channels counted are those that moved, SetGainChannels). When the index
 // moves, the averages are moved to the new index along that curve
 // (integrated over the move, so that a move there and back returns the same
-// bits), so bits measured at different indices stay comparable. (Scaled by
+// bits; per-group low-delay targets keep the scale by the gain at the
+// start, Rescale in the .cc), so bits measured at different indices stay
+// comparable. (Scaled by
 // the gain at the start of each move, a model that moved finer at a small
 // gain and back at the larger gain it had grown to came back larger: where
 // the packets sent nothing, the guard's and the rescue's moves finer and
@@ -210,11 +212,11 @@ class RateController {
   // of it spends nothing at the index the pose was coded at (a finer one
   // only refines the pose, once). Its bits count (the budget, the second,
   // the mean), but a still predicted packet moves neither the bit model nor
-  // the index, and the out-of-reach windows skip it; a still
-  // intra packet teaches the intra model and, if it spends more than the
-  // bits wanted for the frames up to the next intra packet, moves the
-  // loop's index coarser with the weight of the still stretch so far
-  // (it is the stretch's whole rate), never finer. Without this the loop
+  // the index, and the out-of-reach windows skip it; a still intra packet
+  // teaches the intra model and, if it spends more than the bits wanted for
+  // the frames up to the next intra packet, moves the loop's index coarser
+  // with the weight of the still stretch so far (it is the stretch's whole
+  // rate), never finer. Without this the loop
   // took the empty packets of a held pose for a rate curve that spends
   // nothing and ran its index to the finest quantizer: cmu_01_01 (120 Hz)
   // with its first frame held 3 s, at 1500 bit/s, then spent a predicted
