@@ -686,9 +686,13 @@ void RateController::EndOfStream() {
       if (w.s >= kLastReachWindowS) JudgeReach(w, mean);
     }
     // A held pose spends only its intra packets: a mean over 5 % under the
-    // target, with no other report, is the held pose's.
-    if (reach_ == Reach::kWithin && still_frames_after_first_ > 0 &&
-        mean < 0.95 * target_bps_) {
+    // target, with no other report, is the held pose's if its frames,
+    // spending the target, would have landed it (not a frame repeated here
+    // and there: a capture's dropped frames).
+    const double still_share =
+        static_cast<double>(still_frames_after_first_) / frames_after_first_;
+    if (reach_ == Reach::kWithin && mean < 0.95 * target_bps_ &&
+        mean / target_bps_ + still_share >= 0.95) {
       reach_ = Reach::kHeldStill;
     }
   }

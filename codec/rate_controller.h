@@ -283,7 +283,9 @@ class RateController {
   // confirms it against the mean.
   // kHeldStill: the mean after the first second ended over 5 % under the
   // target, with no other report, on input that held still after its
-  // first second (Update's `still`): those frames cannot spend it.
+  // first second (Update's `still`) for long enough that, had the held
+  // frames spent the target, the mean would have landed: those frames
+  // cannot spend it.
   enum class Reach { kWithin, kBelowCoarsest, kAboveFinest, kHeldStill };
   Reach reach() const { return reach_; }
   // The stream has ended: the last window, if it is shorter than 1 s (a

@@ -269,6 +269,18 @@ TEST(StillInputTest, AMeanMissedOnAHeldPoseIsReported) {
   EXPECT_EQ(rate.reach(), RateController::Reach::kHeldStill);
   EXPECT_NEAR(rate.still_seconds(), 3.0, 1e-9);
 
+  // A frame repeated here and there (a capture's dropped frames) does not
+  // explain a mean 20 % under: no report of a held pose.
+  RateController sparse = LowDelayController(150);
+  FirstSecondOnTarget(sparse);
+  for (int f = 30; f < 150; ++f) {
+    const bool intra = f % 30 == 0;
+    const bool repeat = f % 30 == 15;
+    sparse.Update(intra ? 1100 : repeat ? 0 : 52, 1, intra, repeat);
+  }
+  sparse.EndOfStream();
+  EXPECT_EQ(sparse.reach(), RateController::Reach::kWithin);
+
   // Without the held pose the same spend is the finest quantizer's or
   // nothing said; here the windows never saw the index at an edge.
   RateController moving = LowDelayController(150);
