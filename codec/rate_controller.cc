@@ -532,11 +532,8 @@ double RateController::UpdateWanted(bool warming_up) {
   return wanted_bits_per_frame_;
 }
 
-void RateController::UpdateStill(int64_t bits, int frames, bool intra) {
-  const bool intra_model =
-      intra && !(first_intra_is_reference_ && last_intra_frame_ < 0);
-  const bool warming_up = total_frames_ < sample_rate_hz_;
-  Account(bits, frames, intra);
+void RateController::UpdateStill(int64_t bits, int frames, bool intra_model,
+                                 bool warming_up) {
   const double wanted = UpdateWanted(warming_up);
   const double seconds = frames / sample_rate_hz_;
   if (!warming_up) still_frames_after_first_ += frames;
@@ -559,17 +556,17 @@ void RateController::UpdateStill(int64_t bits, int frames, bool intra) {
 
 void RateController::Update(int64_t bits, int frames, bool intra, bool still) {
   if (frames <= 0) return;
-  if (still) {
-    UpdateStill(bits, frames, intra);
-    return;
-  }
-  still_s_ = 0;
   const int coded_at = index_;
   // Whether the packet teaches the intra model (SetFirstIntraIsReference).
   const bool intra_model =
       intra && !(first_intra_is_reference_ && last_intra_frame_ < 0);
   const bool warming_up = total_frames_ < sample_rate_hz_;
   Account(bits, frames, intra);
+  if (still) {
+    UpdateStill(bits, frames, intra_model, warming_up);
+    return;
+  }
+  still_s_ = 0;
   const double seconds = frames / sample_rate_hz_;
   // In the first second adapt three times faster.
   const double warmup = total_frames_ < sample_rate_hz_ ? 3.0 : 1.0;

@@ -365,11 +365,12 @@ class RateController {
   // the finest quantizer in time to judge its reach).
   double RescueIndex(double index) const;
   // Update's parts: the bits' accounting (the budget, the second, the
-  // mean); the bits wanted per frame from the bucket; a still packet's
-  // update; the out-of-reach windows.
+  // mean); the bits wanted per frame from the bucket; the rest of a still
+  // packet's update (`intra_model`: it teaches the intra model; `warming_up`:
+  // it started in the first second); the out-of-reach windows.
   void Account(int64_t bits, int frames, bool intra);
   double UpdateWanted(bool warming_up);
-  void UpdateStill(int64_t bits, int frames, bool intra);
+  void UpdateStill(int64_t bits, int frames, bool intra_model, bool warming_up);
   void UpdateReach(int64_t bits, double seconds, int coded_at);
   // Moves index_ to `index`, rescaling the bit models to it.
   void Rescale(int index);
