@@ -29,6 +29,8 @@ class GroupDecoder {
   const GroupLayout& layout() const { return layout_; }
   // True once an intra payload has been decoded.
   bool synchronized() const { return synchronized_; }
+  // The step index of the last payload decoded.
+  int coded_step() const { return coded_step_; }
 
   // Low-delay and lossless modes: one frame; writes the group's channels of
   // `recon` (a whole frame). FailedPrecondition for an inter payload before

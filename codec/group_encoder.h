@@ -79,6 +79,9 @@ class GroupEncoder {
   // Undoes the last EncodeTrialFrame; nothing without one, or on a copy of
   // the encoder that coded it.
   void TakeBack();
+  // The step index the decoder knows (the last payload's); -1 before the
+  // first intra frame.
+  int coded_step() const { return coded_step_; }
 
   // Block mode: codes frames.rows() frames (at most the stream's block
   // length) as one block. With recon null only *payload is made (for a

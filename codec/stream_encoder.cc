@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <limits>
 
@@ -39,6 +40,22 @@ constexpr double kByteTrimCourse = 0.9;
 // 4 to 10 % more encoding instructions and changed no byte of the
 // development clips.
 constexpr double kTrialJump = 16.0;
+// A low-delay predicted payload keeps its group's last coded step while
+// the controller's index is within this many units of it. A payload codes
+// its step as a change from its group's last (FORMAT.md: an adaptive bit,
+// then the signed difference), and under rate control the index moves by
+// a few units from frame to frame within a second: at 1500 bit/s those
+// changes cost 9 to 14 % of the bits (decoded: cmu_01_01 at 30 Hz 4450
+// bits in 20.6 s over 980 payloads, where a fixed quantizer's cost 286;
+// cmu-daz_13_14 2524 bits in 18 s), and only 23 % of the payloads kept
+// the step. Holding it trades a step off by up to 2^(kStepHold / 8) for
+// those bits (the controller still hears every payload's bits). Measured
+// with LENGTH=1 rate_control_loss.py low-delay (ratio, seconds outside
+// 25 %, means outside 5 %): 1.355 0/1160 0/90 without, 1.334 at 1, 1.322
+// at 2, 1.328 at 3; holding the controller's own index instead (moving it
+// only when it would move over 1, 2, 3 units) 1.337, 1.331, 1.323, and
+// with kStepHold 2 on top 1.320, 1.319, 1.317; see bench/README.md.
+constexpr int kStepHold = 2;
 
 // The longest block EncoderConfig::block_duration_s allows.
 int MaxBlockFrames(double sample_rate_hz, double block_duration_s) {
@@ -245,6 +262,14 @@ int StreamEncoder::StepIndex(int group) const {
   return group_rate_[group] ? group_rate_[group]->step_index() : kMaxStepIndex;
 }
 
+int StreamEncoder::HeldStep(int group, int index) const {
+  if (header_.mode != CodecMode::kLowDelay || config_.fixed_step_index >= 0) {
+    return index;
+  }
+  const int coded = groups_[group]->coded_step();
+  return coded >= 0 && std::abs(index - coded) <= kStepHold ? coded : index;
+}
+
 std::string StreamEncoder::rate_warning() const {
   const RateController* rate = nullptr;
   std::string who = "this skeleton";
@@ -373,6 +398,11 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   packet.reconstruction.setZero(1, channels);
   double* recon = packet.reconstruction.data();
   std::array<std::string, kNumJointGroups> payloads;
+  // The indices the controllers ask for before any cap moved them: a
+  // payload holds its step only at those (a coarser index that a cap
+  // chose stands).
+  std::array<int, kNumJointGroups> asked;
+  for (int g = 0; g < kNumJointGroups; ++g) asked[g] = StepIndex(g);
   const CapFit packet_fit =
       intra ? CapFit::kFits : FitPacketToCap(frame, &payloads, recon);
   for (int g = 0; g < kNumJointGroups && packet_fit != CapFit::kCoded; ++g) {
@@ -389,8 +419,11 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
       continue;
     }
     groups_[g]->set_byte_trim(ByteTrim(g));
-    groups_[g]->EncodeFrame(frame.data(), intra, StepIndex(g), recon,
-                            &payloads[g]);
+    const int index = StepIndex(g);
+    groups_[g]->EncodeFrame(
+        frame.data(), intra,
+        !intra && index == asked[g] ? HeldStep(g, index) : index, recon,
+        &payloads[g]);
   }
   packet.packet.first_frame = frames_in_;
   packet.packet.num_frames = 1;
@@ -484,10 +517,12 @@ StreamEncoder::CapFit StreamEncoder::FitPacketToCap(
   return CodeUnderCap(
       *stream_rate_, static_cast<int>(frame.size()), recon,
       [&](int index, double* out) {
+        const bool asked = index == stream_rate_->step_index();
         for (int g = 0; g < kNumJointGroups; ++g) {
           if (!groups_[g]) continue;
           groups_[g]->set_byte_trim(ByteTrim(g));
-          groups_[g]->EncodeTrialFrame(frame.data(), index, out,
+          groups_[g]->EncodeTrialFrame(frame.data(),
+                                       asked ? HeldStep(g, index) : index, out,
                                        &(*payloads)[g]);
         }
         return BuildPacket(false, 0, *payloads).size() * 8.0;
@@ -509,7 +544,10 @@ StreamEncoder::CapFit StreamEncoder::FitGroupToCap(
       *group_rate_[g], static_cast<int>(frame.size()), recon,
       [&](int index, double* out) {
         group.set_byte_trim(ByteTrim(g));
-        group.EncodeTrialFrame(frame.data(), index, out, payload);
+        group.EncodeTrialFrame(
+            frame.data(),
+            index == group_rate_[g]->step_index() ? HeldStep(g, index) : index,
+            out, payload);
         // What the group's controller counts: the payload and its length
         // byte.
         return payload->empty() ? 0.0 : (payload->size() + 1) * 8.0;

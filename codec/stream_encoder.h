@@ -140,6 +140,9 @@ class StreamEncoder {
   int BlockIndex(RateController& rate, int64_t first, int frames,
                  int* last_index, const std::function<double(int)>& bits_at);
   int StepIndex(int group) const;
+  // Low delay: the step a predicted payload of `group` is coded at when
+  // its controller asks for `index` (kStepHold).
+  int HeldStep(int group, int index) const;
   void AccountPacket(
       const Packet& packet,
       const std::array<std::string, motion::kNumJointGroups>& payloads);

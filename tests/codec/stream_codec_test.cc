@@ -744,6 +744,54 @@ TEST(StreamCodecTest, AHeldPoseLandsTheMeanAtLowRates) {
   }
 }
 
+// Under rate control a low-delay payload keeps its group's last step while
+// the controller's index stays within kStepHold (2) units of it: its step
+// change costs bits in every payload (at 1500 bit/s 9 to 14 % of them
+// before). So consecutive payloads of a group either share their step or
+// differ by over 2 units (a cap's coarser index, an intra frame's start,
+// the index moving on); the decoder follows. Without the hold, changes of
+// 1 or 2 units were the most common (cmu_01_01 at 30 Hz and 1500 bit/s:
+// 417 of 980 payloads); here 131 of 358 payloads kept their group's step
+// with the stream's target and 45 of 137 with the arm's (266 of 371 and
+// 115 of 148 with the hold).
+TEST(StreamCodecTest, APayloadHoldsItsStepWhileTheIndexStaysNear) {
+  const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
+  EncoderConfig stream = Config(CodecMode::kLowDelay, 1500);
+  stream.total_frames = clip.num_frames();
+  stream.reference_pose = FirstFrameReference(clip);
+  EncoderConfig group =
+      GroupAloneConfig(clip, motion::JointGroup::kLeftArm, 600);
+  for (const EncoderConfig& config : {stream, group}) {
+    const Encoded e = Encode(clip, config);
+    std::map<int, int> changes;  // |change| -> payloads
+    int payloads = 0;
+    std::vector<double> recon(clip.num_channels());
+    for (motion::JointGroup g : motion::kAllJointGroups) {
+      if (!(config.groups & GroupBit(g))) continue;
+      GroupDecoder decoder(e.header, g);
+      int last = -1;
+      for (const Packet& p : e.packets) {
+        const PacketView view = ParsePacket(AsBytes(p.bytes)).value();
+        const auto payload = view.payloads[static_cast<int>(g)];
+        ASSERT_TRUE(decoder.DecodeFrame(payload, p.intra, recon.data()).ok());
+        if (payload.empty()) continue;  // the prediction, at no step
+        if (!p.intra) {
+          ++payloads;
+          ++changes[std::abs(decoder.coded_step() - last)];
+        }
+        last = decoder.coded_step();
+      }
+    }
+    std::printf("  %d predicted payloads, %d at their group's last step\n",
+                payloads, changes[0]);
+    EXPECT_GT(payloads, 100);
+    EXPECT_EQ(changes[1], 0);
+    EXPECT_EQ(changes[2], 0);
+    EXPECT_GT(changes[0], payloads / 2);
+    EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
+  }
+}
+
 // A pose held for most of a clip: its seconds spend only intra packets at
 // any quantizer, the mean after the first second cannot land, and the
 // encoder says why.
