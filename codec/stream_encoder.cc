@@ -40,22 +40,28 @@ constexpr double kByteTrimCourse = 0.9;
 // 4 to 10 % more encoding instructions and changed no byte of the
 // development clips.
 constexpr double kTrialJump = 16.0;
-// A low-delay predicted payload keeps its group's last coded step while
-// the controller's index is within this many units of it. A payload codes
-// its step as a change from its group's last (FORMAT.md: an adaptive bit,
-// then the signed difference), and under rate control the index moves by
-// a few units from frame to frame within a second: at 1500 bit/s those
+// Under a stream target, a low-delay predicted payload keeps its group's
+// last coded step while the controller's index is within kStepHold units
+// of it, unless its second is on course to end over kStepHoldCourse short
+// of its budget (and the index asked is finer) or over it (and coarser).
+// A payload codes its step as a change from its group's last (FORMAT.md:
+// an adaptive bit, then the signed difference), and the index moves by a
+// few units from frame to frame within a second: at 1500 bit/s those
 // changes cost 9 to 14 % of the bits (decoded: cmu_01_01 at 30 Hz 4450
 // bits in 20.6 s over 980 payloads, where a fixed quantizer's cost 286;
 // cmu-daz_13_14 2524 bits in 18 s), and only 23 % of the payloads kept
-// the step. Holding it trades a step off by up to 2^(kStepHold / 8) for
-// those bits (the controller still hears every payload's bits). Measured
+// the step. The controller still counts every payload's bits. Measured
 // with LENGTH=1 rate_control_loss.py low-delay (ratio, seconds outside
-// 25 %, means outside 5 %): 1.355 0/1160 0/90 without, 1.334 at 1, 1.322
-// at 2, 1.328 at 3; holding the controller's own index instead (moving it
-// only when it would move over 1, 2, 3 units) 1.337, 1.331, 1.323, and
-// with kStepHold 2 on top 1.320, 1.319, 1.317; see bench/README.md.
+// 25 %, means outside 5 %): 1.355 0/1160 0/90 without; holds of 1, 2, 3
+// units whatever the course 1.334, 1.322, 1.328, but at 2 the bundled
+// clip at 24 Hz and 500 bit/s ended a second 26.4 % under (500 to 1000
+// bit/s: 1 of 1740 seconds, 2 of 133 means outside); with the course
+// rule at 0.1 1.336 (0.15 / 0.2: 1.330 / 1.326, but 10 and 15 Hz 2 / 3 of
+// 1036 seconds outside, 1 now). Per-group targets keep their controllers'
+// index (held as here, 4 of 308 reachable means missed 5 %, 2 of 310 as
+// they are). History in bench/README.md.
 constexpr int kStepHold = 2;
+constexpr double kStepHoldCourse = 0.1;
 
 // The longest block EncoderConfig::block_duration_s allows.
 int MaxBlockFrames(double sample_rate_hz, double block_duration_s) {
@@ -263,11 +269,21 @@ int StreamEncoder::StepIndex(int group) const {
 }
 
 int StreamEncoder::HeldStep(int group, int index) const {
-  if (header_.mode != CodecMode::kLowDelay || config_.fixed_step_index >= 0) {
+  if (header_.mode != CodecMode::kLowDelay || !stream_rate_ ||
+      config_.fixed_step_index >= 0) {
     return index;
   }
   const int coded = groups_[group]->coded_step();
-  return coded >= 0 && std::abs(index - coded) <= kStepHold ? coded : index;
+  if (coded < 0 || std::abs(index - coded) > kStepHold) return index;
+  // Not against a second that runs short or over: the controller's move
+  // stands.
+  if (index < coded && !stream_rate_->OnCourse(1 - kStepHoldCourse)) {
+    return index;
+  }
+  if (index > coded && stream_rate_->OnCourse(1 + kStepHoldCourse)) {
+    return index;
+  }
+  return coded;
 }
 
 std::string StreamEncoder::rate_warning() const {
@@ -544,10 +560,7 @@ StreamEncoder::CapFit StreamEncoder::FitGroupToCap(
       *group_rate_[g], static_cast<int>(frame.size()), recon,
       [&](int index, double* out) {
         group.set_byte_trim(ByteTrim(g));
-        group.EncodeTrialFrame(
-            frame.data(),
-            index == group_rate_[g]->step_index() ? HeldStep(g, index) : index,
-            out, payload);
+        group.EncodeTrialFrame(frame.data(), index, out, payload);
         // What the group's controller counts: the payload and its length
         // byte.
         return payload->empty() ? 0.0 : (payload->size() + 1) * 8.0;

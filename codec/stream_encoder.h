@@ -140,8 +140,8 @@ class StreamEncoder {
   int BlockIndex(RateController& rate, int64_t first, int frames,
                  int* last_index, const std::function<double(int)>& bits_at);
   int StepIndex(int group) const;
-  // Low delay: the step a predicted payload of `group` is coded at when
-  // its controller asks for `index` (kStepHold).
+  // Low delay under a stream target: the step a predicted payload of
+  // `group` is coded at when the controller asks for `index` (kStepHold).
   int HeldStep(int group, int index) const;
   void AccountPacket(
       const Packet& packet,

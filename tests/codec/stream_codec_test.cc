@@ -744,30 +744,28 @@ TEST(StreamCodecTest, AHeldPoseLandsTheMeanAtLowRates) {
   }
 }
 
-// Under rate control a low-delay payload keeps its group's last step while
-// the controller's index stays within kStepHold (2) units of it: its step
-// change costs bits in every payload (at 1500 bit/s 9 to 14 % of them
-// before). So consecutive payloads of a group either share their step or
-// differ by over 2 units (a cap's coarser index, an intra frame's start,
-// the index moving on); the decoder follows. Without the hold, changes of
-// 1 or 2 units were the most common (cmu_01_01 at 30 Hz and 1500 bit/s:
-// 417 of 980 payloads); here 131 of 358 payloads kept their group's step
-// with the stream's target and 45 of 137 with the arm's (266 of 371 and
-// 115 of 148 with the hold).
+// Under a stream target a low-delay payload keeps its group's last step
+// while the controller's index stays within kStepHold (2) units of it and
+// the second is on course (within 10 % of its budget): its step change
+// costs bits in every payload (at 1500 bit/s 9 to 14 % of them before).
+// Without the hold, changes of 1 or 2 units were the most common
+// (cmu_01_01 at 30 Hz and 1500 bit/s: 417 of 980 payloads). Here, without
+// it: at 30 Hz 131 of 358 payloads kept their group's step and 146 changed
+// by 1 or 2 units, at 120 Hz 1326 of 2066 and 639; with it 202 of 364 and
+// 70, 1712 of 2101 and 217. The decoder follows.
 TEST(StreamCodecTest, APayloadHoldsItsStepWhileTheIndexStaysNear) {
-  const motion::Clip clip = motion::Resample(BundledClip(), 30).value();
-  EncoderConfig stream = Config(CodecMode::kLowDelay, 1500);
-  stream.total_frames = clip.num_frames();
-  stream.reference_pose = FirstFrameReference(clip);
-  EncoderConfig group =
-      GroupAloneConfig(clip, motion::JointGroup::kLeftArm, 600);
-  for (const EncoderConfig& config : {stream, group}) {
+  for (const auto& [rate, bps] :
+       {std::pair{30.0, 1500.0}, std::pair{120.0, 6000.0}}) {
+    SCOPED_TRACE(absl::StrCat(rate, " Hz, ", bps, " bit/s"));
+    const motion::Clip clip = motion::Resample(BundledClip(), rate).value();
+    EncoderConfig config = Config(CodecMode::kLowDelay, bps);
+    config.total_frames = clip.num_frames();
+    config.reference_pose = FirstFrameReference(clip);
     const Encoded e = Encode(clip, config);
     std::map<int, int> changes;  // |change| -> payloads
     int payloads = 0;
     std::vector<double> recon(clip.num_channels());
     for (motion::JointGroup g : motion::kAllJointGroups) {
-      if (!(config.groups & GroupBit(g))) continue;
       GroupDecoder decoder(e.header, g);
       int last = -1;
       for (const Packet& p : e.packets) {
@@ -782,12 +780,15 @@ TEST(StreamCodecTest, APayloadHoldsItsStepWhileTheIndexStaysNear) {
         last = decoder.coded_step();
       }
     }
-    std::printf("  %d predicted payloads, %d at their group's last step\n",
-                payloads, changes[0]);
-    EXPECT_GT(payloads, 100);
-    EXPECT_EQ(changes[1], 0);
-    EXPECT_EQ(changes[2], 0);
-    EXPECT_GT(changes[0], payloads / 2);
+    std::printf(
+        "  %d predicted payloads, %d at their group's last step, %d changed "
+        "by 1 or 2 units\n",
+        payloads, changes[0], changes[1] + changes[2]);
+    EXPECT_GT(payloads, 300);
+    EXPECT_GT(changes[0], 0.45 * payloads);
+    EXPECT_LT(changes[1] + changes[2], 0.25 * payloads);
+    EXPECT_TRUE(e.warning.empty()) << e.warning;
+    EXPECT_NEAR(MeanAfterFirstSecond(e, clip), bps, 0.05 * bps);
     EXPECT_TRUE(BitEqual(Decode(e), e.reconstruction));
   }
 }
