@@ -276,7 +276,9 @@ int StreamEncoder::HeldStep(int group, int index) const {
   const int coded = groups_[group]->coded_step();
   if (coded < 0 || std::abs(index - coded) > kStepHold) return index;
   // Not against a second that runs short or over: the controller's move
-  // stands.
+  // stands. Where no second is guarded yet (the first second, a second's
+  // first packet) OnCourse is true: a move finer is held, one coarser is
+  // not.
   if (index < coded && !stream_rate_->OnCourse(1 - kStepHoldCourse)) {
     return index;
   }
