@@ -416,11 +416,10 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   packet.reconstruction.setZero(1, channels);
   double* recon = packet.reconstruction.data();
   std::array<std::string, kNumJointGroups> payloads;
-  // The indices the controllers ask for before any cap moved them: a
-  // payload holds its step only at those (a coarser index that a cap
+  // The index the stream's controller asks for before a cap moves it: a
+  // payload holds its step only at that one (a coarser index that the cap
   // chose stands).
-  std::array<int, kNumJointGroups> asked;
-  for (int g = 0; g < kNumJointGroups; ++g) asked[g] = StepIndex(g);
+  const int asked = stream_rate_ ? stream_rate_->step_index() : -1;
   const CapFit packet_fit =
       intra ? CapFit::kFits : FitPacketToCap(frame, &payloads, recon);
   for (int g = 0; g < kNumJointGroups && packet_fit != CapFit::kCoded; ++g) {
@@ -440,7 +439,7 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
     const int index = StepIndex(g);
     groups_[g]->EncodeFrame(
         frame.data(), intra,
-        !intra && index == asked[g] ? HeldStep(g, index) : index, recon,
+        !intra && index == asked ? HeldStep(g, index) : index, recon,
         &payloads[g]);
   }
   packet.packet.first_frame = frames_in_;
