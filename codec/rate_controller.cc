@@ -657,12 +657,13 @@ void RateController::UpdateReach(int64_t bits, double seconds, int coded_at) {
 
 void RateController::JudgeReach(const ReachWindow& w, double bps) {
   const double mean_index = w.index_s / w.s;
-  if (mean_index >= kMaxStepIndex - 4 && bps > 1.05 * target_bps_) {
-    reach_ = Reach::kBelowCoarsest;
-  }
-  if (mean_index <= 4 && bps < 0.95 * target_bps_) {
-    reach_ = Reach::kAboveFinest;
-  }
+  const bool below =
+      mean_index >= kMaxStepIndex - 4 && bps > 1.05 * target_bps_;
+  const bool above = mean_index <= 4 && bps < 0.95 * target_bps_;
+  if (!below && !above) return;
+  reach_ = below ? Reach::kBelowCoarsest : Reach::kAboveFinest;
+  edge_bps_ = bps;
+  edge_window_s_ = w.s;
 }
 
 void RateController::EndOfStream() {

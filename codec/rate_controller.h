@@ -311,6 +311,14 @@ class RateController {
   void EndOfStream();
   static constexpr double kLastReachWindowS = 0.5;
   bool out_of_reach() const { return reach_ != Reach::kWithin; }
+  // What the window that found the edge of the range (kBelowCoarsest,
+  // kAboveFinest) spent there, in bit/s, and its length in seconds: a
+  // report stands when a second ended outside 25 %, so the mean alone can
+  // fall on the other side of the target (iclone-cmu_005_02 at 60 Hz and
+  // 500 bit/s, live: 2 s at the coarsest quantizer spent 560 bit/s, one
+  // second ended 33 % under, the mean 491 bit/s).
+  double edge_bps() const { return edge_bps_; }
+  double edge_window_s() const { return edge_window_s_; }
   // The rate spent so far, in bit/s: after the first second once there is
   // one (what the promise covers; the first second finds the operating
   // point, and counting it, a report of the finest quantizer's reach said
@@ -432,6 +440,8 @@ class RateController {
   // missed the target by over 5 %.
   void JudgeReach(const ReachWindow& w, double bps);
   Reach reach_ = Reach::kWithin;
+  double edge_bps_ = 0;       // JudgeReach: the deciding window's rate
+  double edge_window_s_ = 0;  // and its length
 };
 
 }  // namespace mocast::codec

@@ -308,10 +308,11 @@ std::string StreamEncoder::rate_warning() const {
   }
   const bool above = rate->reach() == RateController::Reach::kAboveFinest;
   return absl::StrFormat(
-      "target %.0f bit/s is %s what %s needs at the %s quantizer; reaching "
-      "about %.0f bit/s",
+      "target %.0f bit/s is %s what %s needs at the %s quantizer (%.1f s "
+      "at it spent %.0f bit/s); reaching about %.0f bit/s",
       rate->target_bps(), above ? "above" : "below", who,
-      above ? "finest" : "coarsest", rate->measured_bps());
+      above ? "finest" : "coarsest", rate->edge_window_s(), rate->edge_bps(),
+      rate->measured_bps());
 }
 
 double StreamEncoder::measured_bps() const {
