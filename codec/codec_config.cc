@@ -30,16 +30,18 @@ std::optional<CodecMode> ParseCodecMode(absl::string_view name) {
 
 namespace {
 // "unknown group 'x' (groups: ..." without the closing parenthesis.
+constexpr absl::string_view kGroupChoices =
+    "groups: root_torso neck_head left_arm left_hand right_arm right_hand "
+    "left_leg right_leg";
+
 std::string UnknownGroup(absl::string_view name) {
-  return absl::StrCat("unknown group '", name,
-                      "' (groups: root_torso neck_head left_arm left_hand "
-                      "right_arm right_hand left_leg right_leg");
+  return absl::StrCat("unknown group '", name, "' (", kGroupChoices);
 }
 }  // namespace
 
 std::optional<GroupMask> ParseGroupList(absl::string_view list,
                                         std::string* error) {
-  if (list.empty() || list == "all") return kAllGroups;
+  if (list == "all") return kAllGroups;
   GroupMask mask = 0;
   for (absl::string_view name : absl::StrSplit(list, ',', absl::SkipEmpty())) {
     std::optional<motion::JointGroup> g = motion::ParseJointGroup(name);
@@ -48,6 +50,12 @@ std::optional<GroupMask> ParseGroupList(absl::string_view list,
       return std::nullopt;
     }
     mask |= GroupBit(*g);
+  }
+  if (mask == 0) {
+    // An empty --groups is a slip (a shell variable left unset), not "all".
+    *error = absl::StrCat("the group list '", list, "' names no group (",
+                          kGroupChoices, ", or all)");
+    return std::nullopt;
   }
   return mask;
 }

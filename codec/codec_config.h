@@ -38,7 +38,8 @@ inline bool HasGroup(GroupMask mask, motion::JointGroup g) {
   return (mask & GroupBit(g)) != 0;
 }
 // Parses "left_arm,right_hand" (or "all"); InvalidArgument-style message in
-// `error` and nullopt for an unknown name.
+// `error` and nullopt for an unknown name or a list that names no group
+// ("" or ",").
 std::optional<GroupMask> ParseGroupList(absl::string_view list,
                                         std::string* error);
 
