@@ -280,6 +280,53 @@ TEST(StreamCodecTest, IntraOnRequest) {
   }
 }
 
+// Intra packets at a configured interval, in every mode, re-phased by a
+// request: the bundled clip at 120 Hz with intra frames every 0.5 s (low
+// delay, lossless: one packet per frame) or 1 s (block mode, 0.5 s blocks
+// of 60 frames), an intra frame requested before frame 200. The next intra
+// packet after a request comes one interval after it.
+TEST(StreamCodecTest, IntraPacketsComeAtTheIntervalAndOnRequest) {
+  const motion::Clip clip = BundledClip();
+  ASSERT_EQ(clip.sample_rate_hz, 120);
+  for (CodecMode mode :
+       {CodecMode::kLowDelay, CodecMode::kBlock, CodecMode::kLossless}) {
+    SCOPED_TRACE(CodecModeName(mode));
+    EncoderConfig config = Config(mode, 8000);
+    const bool block = mode == CodecMode::kBlock;
+    config.intra_interval_s = block ? 1.0 : 0.5;
+    auto encoder =
+        StreamEncoder::Create(clip.skeleton, clip.sample_rate_hz, config)
+            .value();
+    std::vector<EncodedPacket> out;
+    for (int f = 0; f < clip.num_frames(); ++f) {
+      if (f == 200) encoder->RequestIntra();
+      ASSERT_TRUE(
+          encoder
+              ->Encode(absl::Span<const double>(clip.frames.row(f).data(),
+                                                clip.num_channels()),
+                       &out)
+              .ok());
+    }
+    encoder->Flush(&out);
+    std::vector<int64_t> intra;
+    for (const EncodedPacket& p : out) {
+      if (p.packet.intra) intra.push_back(p.packet.first_frame);
+    }
+    // Low delay and lossless: every 60 frames, then frame 200 and every
+    // 60 after it. Block mode: every 120 frames, then the block the
+    // request fell in (frames 180 to 239) and every 120 after it.
+    std::vector<int64_t> expected =
+        block ? std::vector<int64_t>{0, 120, 180}
+              : std::vector<int64_t>{0, 60, 120, 180, 200};
+    const int64_t interval = block ? 120 : 60;
+    for (int64_t f = expected.back() + interval; f < clip.num_frames();
+         f += interval) {
+      expected.push_back(f);
+    }
+    EXPECT_EQ(intra, expected);
+  }
+}
+
 // Mean rate within 5 % of the target (after the first second) and every
 // second after the first two within 25 %.
 void ExpectRateAccuracy(const motion::Clip& clip, const EncoderConfig& config,
@@ -309,6 +356,66 @@ void ExpectRateAccuracy(const motion::Clip& clip, const EncoderConfig& config,
 void ExpectRateAccuracy(const motion::Clip& clip, CodecMode mode, double target,
                         bool per_second = true) {
   ExpectRateAccuracy(clip, Config(mode, target), per_second);
+}
+
+// The rate promise on every development clip, as `mocast encode` codes it
+// (the length known, the first frame the reference pose), at its own rate
+// and at 30 Hz, in both lossy modes, from 500 bit/s to 64 kbit/s: the mean
+// after the first second within 5 % of the target and every whole second
+// after the first two within 25 %, unless the encoder reported the target
+// out of reach, which it does only when the promise failed.
+TEST(StreamCodecTest, RatePromiseHoldsOnEveryDevelopmentClip) {
+  const std::vector<std::string> clips = DevelopmentClips();
+  if (clips.empty()) GTEST_SKIP() << MOCAST_DEV_BVH_DIR " is absent";
+  int runs = 0;
+  int reported = 0;
+  for (const std::string& path : clips) {
+    const motion::Clip native = motion::ReadBvhFile(path).value();
+    for (bool resample : {false, true}) {
+      if (resample && native.sample_rate_hz == 30) continue;
+      const motion::Clip clip =
+          resample ? motion::Resample(native, 30).value() : native;
+      const double fs = clip.sample_rate_hz;
+      for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+        for (double target : {500.0, 2000.0, 8000.0, 32000.0, 64000.0}) {
+          SCOPED_TRACE(absl::StrCat(path, " at ", fs, " Hz, ",
+                                    CodecModeName(mode), ", ", target));
+          EncoderConfig config = Config(mode, target);
+          config.total_frames = clip.num_frames();
+          config.reference_pose = FirstFrameReference(clip);
+          const Encoded e = Encode(clip, config);
+          const int seconds = static_cast<int>(clip.num_frames() / fs);
+          std::vector<double> bits(seconds + 1, 0.0);
+          double after_first = 0;
+          for (const Packet& p : e.packets) {
+            bits[static_cast<int>(p.first_frame / fs)] += p.bytes.size() * 8.0;
+            if (p.first_frame >= fs) after_first += p.bytes.size() * 8.0;
+          }
+          const double mean = after_first * fs / (clip.num_frames() - fs);
+          bool kept = std::abs(mean / target - 1) <= 0.05;
+          for (int s = 2; s < seconds; ++s) {
+            kept &= std::abs(bits[s] / target - 1) <= 0.25;
+          }
+          ++runs;
+          if (!e.warning.empty()) {
+            ++reported;
+            EXPECT_FALSE(kept) << "reported, yet kept: " << e.warning;
+            continue;
+          }
+          EXPECT_NEAR(mean, target, 0.05 * target);
+          for (int s = 2; s < seconds; ++s) {
+            EXPECT_NEAR(bits[s], target, 0.25 * target) << "second " << s;
+          }
+        }
+      }
+    }
+  }
+  // Most targets are within reach. Measured: 17 of 150 runs reported, 15
+  // of them 64 kbit/s at 30 Hz, above what the finest quantizer spends on
+  // float32 input (37 to 60 kbit/s), and 2 the 1.6 s clip at 120 Hz and
+  // 500 bit/s, below what the coarsest does.
+  EXPECT_GE(runs, 150);
+  EXPECT_LE(reported, runs / 6);
 }
 
 TEST(StreamCodecTest, RateLandsOnTargetLowDelay) {
@@ -458,12 +565,54 @@ TEST(StreamCodecTest, AJumpInTheMotionDoesNotWreckItsSecond) {
   EXPECT_LT(looped, 1.5 * single) << looped << " vs " << single;
 }
 
+// The mean after the first second from a stream's packets, in bit/s.
+double MeanAfterFirstSecond(const Encoded& e, double sample_rate_hz,
+                            int64_t frames) {
+  const int64_t first = static_cast<int64_t>(std::ceil(sample_rate_hz));
+  double bits = 0;
+  for (const Packet& p : e.packets) {
+    if (p.first_frame >= first) bits += 8.0 * p.bytes.size();
+  }
+  return bits * sample_rate_hz / static_cast<double>(frames - first);
+}
+
+// The numbers of a report of the rate's reach: the seconds and rate of the
+// window at the edge, and the rate reached.
+struct ReachNumbers {
+  double window_s = -1;
+  double window_bps = -1;
+  double reached_bps = -1;
+};
+ReachNumbers ParseReach(const std::string& warning) {
+  ReachNumbers n;
+  const size_t open = warning.find(" quantizer (");
+  const size_t reach = warning.find("reaching about ");
+  if (open == std::string::npos || reach == std::string::npos) return n;
+  const size_t spent = warning.find(" s at it spent ", open);
+  if (spent == std::string::npos) return n;
+  n.window_s = std::atof(warning.c_str() + open + 12);
+  n.window_bps = std::atof(warning.c_str() + spent + 15);
+  n.reached_bps = std::atof(warning.c_str() + reach + 15);
+  return n;
+}
+
 TEST(StreamCodecTest, UnreachableTargetIsReportedOnce) {
   const motion::Clip clip = BundledClip();
   const Encoded e = Encode(clip, Config(CodecMode::kLowDelay, 20));
   EXPECT_THAT(e.warning, HasSubstr("target 20 bit/s is below"));
   EXPECT_THAT(e.warning, HasSubstr("reaching about"));
+  EXPECT_EQ(e.warning.find("target", 1), std::string::npos) << e.warning;
   EXPECT_GT(e.bps, 20);
+  // The numbers said are the stream's: the rate reached is the mean after
+  // the first second, and the window at the coarsest quantizer spent over
+  // the target.
+  const ReachNumbers n = ParseReach(e.warning);
+  const double mean =
+      MeanAfterFirstSecond(e, clip.sample_rate_hz, clip.num_frames());
+  EXPECT_NEAR(n.reached_bps, mean, 1.0) << e.warning;
+  EXPECT_GT(n.window_bps, 1.05 * 20) << e.warning;
+  EXPECT_GE(n.window_s, 0.5) << e.warning;
+  EXPECT_LE(n.window_s, 2.0) << e.warning;
   const Encoded ok = Encode(clip, Config(CodecMode::kLowDelay, 16000));
   EXPECT_TRUE(ok.warning.empty());
 }
@@ -587,7 +736,14 @@ TEST(StreamCodecTest, TargetAboveTheFinestQuantizerIsReported) {
     const Encoded e = Encode(clip, Config(mode, 200000));
     EXPECT_THAT(e.warning, HasSubstr("target 200000 bit/s is above"))
         << CodecModeName(mode);
-    EXPECT_THAT(e.warning, HasSubstr("finest quantizer; reaching about"));
+    EXPECT_THAT(e.warning, HasSubstr("finest quantizer ("));
+    const ReachNumbers n = ParseReach(e.warning);
+    EXPECT_GT(n.window_bps, 0) << e.warning;
+    EXPECT_LT(n.window_bps, 0.95 * 200000) << e.warning;
+    EXPECT_NEAR(n.reached_bps,
+                MeanAfterFirstSecond(e, clip.sample_rate_hz, clip.num_frames()),
+                1.0)
+        << e.warning;
     EXPECT_LT(e.bps, 0.95 * 200000);
   }
 }
@@ -1600,6 +1756,35 @@ TEST(EncoderConfigTest, GroupRatesParseAndRejectBadInput) {
     EXPECT_FALSE(ParseGroupRates(bad, &rates, &error)) << bad;
     EXPECT_FALSE(error.empty()) << bad;
     EXPECT_EQ(rates, before) << bad;  // untouched on error
+  }
+}
+
+TEST(EncoderConfigTest, GroupListsParseAndRejectBadInput) {
+  std::string error;
+  EXPECT_EQ(ParseGroupList("all", &error), kAllGroups);
+  EXPECT_EQ(ParseGroupList("left_arm,right_hand", &error),
+            GroupBit(motion::JointGroup::kLeftArm) |
+                GroupBit(motion::JointGroup::kRightHand));
+  EXPECT_EQ(ParseGroupList("root_torso,,root_torso", &error),
+            GroupBit(motion::JointGroup::kRootTorso));
+  for (const char* bad : {"", ",", "foo", "left_arm,foo", "ALL", "left arm"}) {
+    error.clear();
+    EXPECT_EQ(ParseGroupList(bad, &error), std::nullopt) << bad;
+    EXPECT_THAT(error, HasSubstr("root_torso neck_head")) << bad;
+  }
+  error.clear();
+  ParseGroupList("left_arm,foo", &error);
+  EXPECT_THAT(error, HasSubstr("unknown group 'foo'"));
+}
+
+TEST(EncoderConfigTest, ModesParseByTheirNames) {
+  for (CodecMode mode :
+       {CodecMode::kLowDelay, CodecMode::kBlock, CodecMode::kLossless}) {
+    EXPECT_EQ(ParseCodecMode(CodecModeName(mode)), mode);
+  }
+  EXPECT_EQ(ParseCodecMode("low-delay"), CodecMode::kLowDelay);
+  for (const char* bad : {"", "fast", "Block", "low_delay", "lossless "}) {
+    EXPECT_EQ(ParseCodecMode(bad), std::nullopt) << bad;
   }
 }
 
