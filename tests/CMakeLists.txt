@@ -28,6 +28,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/metrics)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/client)
   mocast_test_suite(client mocast_client)
+  add_dependencies(client_test mocast)  # tests/client/*_cli_test.cc run it
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/codec)
   mocast_test_suite(codec mocast_codec)

@@ -22,6 +22,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "motion/bvh.h"
+#include "tests/client/run_mocast.h"
 
 namespace mocast::client {
 namespace {
@@ -372,16 +373,6 @@ TEST(ExperimentTest, DataAndScript) {
   EXPECT_THAT(script, HasSubstr("index 1 using 1:3"));
 }
 
-std::filesystem::path TempDir(const std::string& name) {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                              ("mocast_" + name + "_" + info->name() + "_" +
-                               std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
-}
-
 TEST(ExperimentTest, PlotWritesAPngWhenGnuplotIsInstalled) {
   const std::filesystem::path dir = TempDir("plot");
   std::vector<VmseVsPsnrPoint> points = {
@@ -405,34 +396,6 @@ TEST(ExperimentTest, PlotWritesAPngWhenGnuplotIsInstalled) {
 }
 
 // --- The real binary ---
-
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string ReadFile(const std::filesystem::path& path) {
-  std::ifstream file(path);
-  std::stringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
-
-RunResult RunMocast(const std::string& args, const std::filesystem::path& dir) {
-  const std::string binary = std::string(MOCAST_BINARY_DIR) + "/client/mocast";
-  EXPECT_TRUE(std::filesystem::exists(binary))
-      << binary << " is missing: build the mocast target first";
-  const std::string command = binary + " " + args + " > '" +
-                              (dir / "stdout").string() + "' 2> '" +
-                              (dir / "stderr").string() + "'";
-  RunResult result;
-  const int status = std::system(command.c_str());
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.out = ReadFile(dir / "stdout");
-  result.err = ReadFile(dir / "stderr");
-  return result;
-}
 
 TEST(CompareBinaryTest, JsonMatchesTheLibraryOnAPerturbedCopy) {
   const std::filesystem::path dir = TempDir("compare");
