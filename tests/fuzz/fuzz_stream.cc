@@ -1,5 +1,8 @@
-// libFuzzer target for the stream decoders: the input is tried as a whole
-// .mcs file (ReadMcs + DecodeMcs) and as a sequence of packets, each
+// libFuzzer target for the stream decoders: the input is tried as a stream
+// header blob (ParseStreamHeader), as a whole .mcs file (ReadMcs +
+// DecodeMcs; .ci/run seeds the corpus with the golden files of tests/data,
+// without which the file path was never reached: 0 of DecodeMcs's 69 edges
+// in 60 s) and as a sequence of packets, each
 // prefixed by one length byte, for a low-delay, a block and a lossless
 // stream of a small skeleton, and a low-delay and a block stream with a
 // reference pose near +-180 degrees and far from the offsets. Every outcome is
@@ -44,6 +47,7 @@ mocast::codec::StreamHeader MakeHeader(CodecMode mode, bool reference = false) {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const absl::Span<const uint8_t> bytes(data, size);
+  mocast::codec::ParseStreamHeader(bytes).IgnoreError();
   absl::StatusOr<mocast::codec::McsFile> file = mocast::codec::ReadMcs(bytes);
   if (file.ok()) {
     absl::Status damage;
