@@ -37,7 +37,11 @@ class StreamDecoder {
   // Decodes one packet into *frames (resized to its frames x channels).
   // FailedPrecondition for an inter packet while not synchronized (wait for
   // an intra packet); DataLoss for a corrupt packet, after which the decoder
-  // waits for the next intra packet.
+  // waits for the next intra packet. A packet has no checksum (the
+  // container's CRC-32 and the transport catch damage): a damaged one is
+  // DataLoss where its structure breaks and otherwise decodes to frames that
+  // differ from the encoder's, but never crashes, hangs or reads out of
+  // bounds (codec/FORMAT.md, "Packet").
   absl::Status Decode(absl::Span<const uint8_t> packet,
                       motion::FrameMatrix* frames);
 
