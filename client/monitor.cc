@@ -90,6 +90,10 @@ std::string FormatStatsTable(absl::Span<const v1::StreamStats> streams,
                                   absl::StrCat(tier.frames_skipped())),
                       "\n");
       first = false;
+      if (!tier.rate_warning().empty()) {
+        absl::StrAppend(&out, blank, " |   out of reach: ", tier.rate_warning(),
+                        "\n");
+      }
       if (!per_group) continue;
       for (const v1::GroupQuality& group : tier.groups()) {
         absl::StrAppend(

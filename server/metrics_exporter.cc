@@ -93,6 +93,12 @@ std::vector<MetricFamily> MetricsExporter::Collect() const {
       Family("mocast_tier_measured_bytes_per_second",
              "The rate of the tier's packets over the quality window.",
              MetricType::Gauge);
+  MetricFamily unreachable =
+      Family("mocast_tier_target_out_of_reach",
+             "1 while the tier's encoder reports its target out of reach "
+             "(below what the coarsest quantizer spends or above what the "
+             "finest does: the rate promise does not hold), else 0.",
+             MetricType::Gauge);
   MetricFamily psnr = Family(
       "mocast_psnr_decibels",
       "PSNR of the tier's reconstruction over the quality window, per joint "
@@ -125,6 +131,7 @@ std::vector<MetricFamily> MetricsExporter::Collect() const {
       AddCounter(&skipped, labels, static_cast<double>(tier.frames_skipped));
       AddGauge(&target, labels, tier.bitrate_bps / 8);
       AddGauge(&measured, labels, tier.measured_bitrate_bps / 8);
+      AddGauge(&unreachable, labels, tier.rate_warning.empty() ? 0 : 1);
       for (const GroupStats& group : tier.groups) {
         AddQuality(&psnr, &vpsnr, labels,
                    std::string(motion::JointGroupName(group.group)),
@@ -147,7 +154,7 @@ std::vector<MetricFamily> MetricsExporter::Collect() const {
   std::vector<MetricFamily> families;
   for (MetricFamily* family :
        {&streams, &ingested, &subscribers, &packets, &bytes, &skipped, &target,
-        &measured, &psnr, &vpsnr, &latency}) {
+        &measured, &unreachable, &psnr, &vpsnr, &latency}) {
     families.push_back(std::move(*family));
   }
   return families;

@@ -26,6 +26,9 @@ struct TierStats {
   uint64_t packets_sent = 0;    // to subscribers, since the start
   uint64_t bytes_sent = 0;      // serialized messages, since the start
   int64_t frames_measured = 0;  // frames the quality meter has seen
+  // The encoder's report of a target out of reach (codec::StreamEncoder::
+  // rate_warning); empty while it is within reach.
+  std::string rate_warning;
   // The groups the stream has (with channels), in JointGroup order.
   std::vector<GroupStats> groups;
   metrics::WindowedQuality all;  // rotation DOFs of the whole skeleton

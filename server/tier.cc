@@ -82,6 +82,14 @@ absl::Status Tier::Encode(const FrameBatch& batch) {
       RETURN_IF_ERROR(Deliver(batch, packet));
     }
   }
+  // A live stream never ends, so a target out of reach is said as soon as
+  // the encoder finds it (and taken back if it finds otherwise).
+  std::string warning = encoder_->rate_warning();
+  if (warning != encoder_warning_) {
+    encoder_warning_ = warning;
+    absl::MutexLock lock(&mu_);
+    rate_warning_ = std::move(warning);
+  }
   return absl::OkStatus();
 }
 
@@ -235,6 +243,7 @@ TierStats Tier::Stats() const {
                                          window_packet_frames_
                                    : 0.0;
   stats.subscribers = static_cast<int>(members_.size());
+  stats.rate_warning = rate_warning_;
   for (motion::JointGroup g : motion::kAllJointGroups) {
     if (codec::HasGroup(header_.groups, g)) {
       stats.groups.push_back({g, report.group(g)});

@@ -129,6 +129,7 @@ class Tier : public std::enable_shared_from_this<Tier> {
   int64_t last_intra_frame_;
   // Encoder frame index of the current batch's first row.
   int64_t batch_first_frame_ = 0;
+  std::string encoder_warning_;  // the encoder's last rate_warning()
 
   mutable absl::Mutex mu_;
   metrics::QualityMeter meter_ ABSL_GUARDED_BY(mu_);
@@ -137,6 +138,7 @@ class Tier : public std::enable_shared_from_this<Tier> {
   int64_t window_packet_frames_ ABSL_GUARDED_BY(mu_) = 0;
   size_t window_bytes_ ABSL_GUARDED_BY(mu_) = 0;
   std::vector<Member> members_ ABSL_GUARDED_BY(mu_);
+  std::string rate_warning_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace mocast::server

@@ -106,6 +106,7 @@ void StatsToProto(const StreamStats& stats, v1::StreamStats* out) {
     t->set_measured_bitrate_bps(tier.measured_bitrate_bps);
     t->set_subscribers(static_cast<uint32_t>(tier.subscribers));
     t->set_frames_skipped(tier.frames_skipped);
+    t->set_rate_warning(tier.rate_warning);
     for (const GroupStats& group : tier.groups) {
       proto::QualityToProto(motion::JointGroupName(group.group), group.quality,
                             t->add_groups());

@@ -905,6 +905,19 @@ TEST(FormatStatsTableTest, OneRowPerTier) {
   EXPECT_EQ(lines[0].size(), lines[2].size());
 }
 
+TEST(FormatStatsTableTest, ATargetOutOfReachIsShownUnderItsTier) {
+  std::vector<v1::StreamStats> streams = {MakeStats("demo", 1234, {20, 4000})};
+  streams[0].mutable_tiers(0)->set_rate_warning(
+      "target 20 bit/s is below what this skeleton needs");
+  const std::vector<std::string> lines = Lines(FormatStatsTable(streams));
+  ASSERT_EQ(lines.size(), 5u);  // 2 header lines, 2 tiers, 1 warning
+  EXPECT_THAT(lines[2], HasSubstr("| 0.02 "));
+  EXPECT_EQ(lines[3],
+            "                       |   out of reach: target 20 bit/s is "
+            "below what this skeleton needs");
+  EXPECT_THAT(lines[4], HasSubstr("| 4.00 "));
+}
+
 TEST(FormatStatsTableTest, PerGroupRows) {
   const std::vector<v1::StreamStats> streams = {
       MakeStats("demo", 1234, {4000})};

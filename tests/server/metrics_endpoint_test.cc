@@ -143,6 +143,37 @@ TEST(MetricsEndpointTest, ALiveStreamHasPerTierQualityAndPassesPromtool) {
   EXPECT_EQ(PromtoolCheck(promtool, after, &output), 0) << output << after;
 }
 
+// A tier whose target is under what the coarsest quantizer spends says so
+// while the stream is live: in its stats (what `mocast monitor` shows) and
+// as a gauge a dashboard can alert on.
+TEST(MetricsEndpointTest, ATierOutOfReachSaysSoWhileLive) {
+  const motion::Clip clip = LoadTestClip();
+  ServerConfig config = LoopbackConfig(/*with_metrics=*/true);
+  config.hub.stream.default_tiers_bps = {20, 4000};
+  auto server = StartServer(config);
+  ASSERT_NE(server, nullptr);
+  auto stub = NewStub(server->address());
+  Publisher publisher(stub.get(), testing::Header("thin", clip));
+  ASSERT_TRUE(publisher.SendAll(clip.frames.topRows(600), 20));
+  ASSERT_TRUE(WaitForStats(stub.get(), "thin", [](const v1::StreamStats& s) {
+    return s.frames_ingested() == 600;
+  }));
+  v1::StreamStats stats;
+  ASSERT_TRUE(testing::GetStats(stub.get(), "thin", &stats).ok());
+  ASSERT_EQ(stats.tiers_size(), 2);
+  EXPECT_THAT(stats.tiers(0).rate_warning(),
+              HasSubstr("target 20 bit/s is below what this skeleton needs at "
+                        "the coarsest quantizer"));
+  EXPECT_EQ(stats.tiers(1).rate_warning(), "");
+  const std::string text = testing::HttpGet(server->metrics_port(), "/metrics");
+  EXPECT_THAT(text, HasSubstr("# TYPE mocast_tier_target_out_of_reach gauge"));
+  EXPECT_THAT(text, HasSubstr("mocast_tier_target_out_of_reach{stream=\"thin\","
+                              "tier=\"20\"} 1\n"));
+  EXPECT_THAT(text, HasSubstr("mocast_tier_target_out_of_reach{stream=\"thin\","
+                              "tier=\"4000\"} 0\n"));
+  ASSERT_TRUE(publisher.Finish().ok());
+}
+
 TEST(MetricsEndpointTest, AnUndefinedPsnrIsLeftOutAndPromtoolStillPasses) {
   const motion::Clip clip = LoadTestClip();
   auto server = StartServer(LoopbackConfig(/*with_metrics=*/true));
