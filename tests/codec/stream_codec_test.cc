@@ -205,7 +205,9 @@ TEST(StreamCodecTest, LosslessReturnsFloat32BitForBit) {
 
 TEST(StreamCodecTest, SubsetOfGroupsDecodesThoseGroupsExactly) {
   const motion::Clip clip = BundledClip();
-  for (CodecMode mode : {CodecMode::kLowDelay, CodecMode::kBlock}) {
+  for (CodecMode mode :
+       {CodecMode::kLowDelay, CodecMode::kBlock, CodecMode::kLossless}) {
+    SCOPED_TRACE(CodecModeName(mode));
     const Encoded e = Encode(clip, Config(mode, 8000));
     const GroupMask mask = GroupBit(motion::JointGroup::kLeftArm) |
                            GroupBit(motion::JointGroup::kRightLeg);
