@@ -122,6 +122,35 @@ void DstI(const double* in, double* out, int m, DstBasis* basis) {
   }
 }
 
+void ForwardDstI(const double* in, double* out, int m, DstBasis* basis) {
+  const double* matrix = basis->For(m);
+  const int half = m / 2;
+  thread_local std::vector<double> folded;
+  folded.resize(2 * static_cast<size_t>(half));
+  double* sums = folded.data();
+  double* differences = sums + half;
+  for (int n = 0; n < half; ++n) {
+    sums[n] = in[n] + in[m - 1 - n];
+    differences[n] = in[n] - in[m - 1 - n];
+  }
+  const int quads = half / 4 * 4;
+  for (int k = 0; k < m; ++k) {
+    const double* row = matrix + static_cast<size_t>(k) * m;
+    const double* x = k % 2 == 0 ? sums : differences;
+    double a0 = 0, a1 = 0, a2 = 0, a3 = 0;
+    for (int n = 0; n < quads; n += 4) {
+      a0 += row[n] * x[n];
+      a1 += row[n + 1] * x[n + 1];
+      a2 += row[n + 2] * x[n + 2];
+      a3 += row[n + 3] * x[n + 3];
+    }
+    for (int n = quads; n < half; ++n) a0 += row[n] * x[n];
+    // The middle input of an odd length: its entry is 0 in odd rows.
+    if (m % 2 == 1 && k % 2 == 0) a1 += row[half] * in[half];
+    out[k] = (a0 + a1) + (a2 + a3);
+  }
+}
+
 double CoefficientWeight(int k, int m, double sample_rate_hz) {
   const double hz = (k + 1) * sample_rate_hz / (2.0 * (m + 1));
   if (hz < 1.0) return 0.25;

@@ -180,6 +180,15 @@ void ComponentsToChannels(const std::array<double, 9>& v, int m, double* rows);
 // `basis` caches the m x m matrices.
 class DstBasis;
 void DstI(const double* in, double* out, int m, DstBasis* basis);
+// DstI for the encoder's forward transforms (block interiors before they
+// are quantized): row k's entries n and m - 1 - n are equal up to the sign
+// (-1)^k, so it sums m / 2 products with the input's mirrored sums (even k)
+// or differences (odd k): half the multiplies (DstI of the interiors was a
+// fifth of block encoding at 16 kbit/s). Its rounding differs from DstI's
+// in the last bits, which only moves the quantizer's input (a decoder never
+// computes it); DstI stays the reconstruction's, which encoder and decoder
+// share bit for bit.
+void ForwardDstI(const double* in, double* out, int m, DstBasis* basis);
 
 // The DST-I matrices of the last four lengths used: a block coder
 // alternates between two (intra blocks have one interior frame fewer than

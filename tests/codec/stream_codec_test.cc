@@ -1050,6 +1050,40 @@ TEST(StreamCodecTest, BlockModeToldTheLengthLandsAShortClipsMean) {
 // them (a coarse step, a skipped packet) settles instead of extrapolating the
 // last velocity without end (bitstream 5 drifted 10 units a frame here:
 // 410 after 40 frames).
+// The encoder's forward DST-I (folded by the basis's symmetry) against the
+// orthonormal definition and against DstI, the reconstruction's: equal to
+// rounding, at every block length up to 130 (a 0.5 s block at 240 Hz is
+// 119), odd and even; DstI twice is the identity (DST-I is its own
+// inverse).
+TEST(DstTest, ForwardDstIEqualsTheDefinitionAndDstI) {
+  DstBasis basis;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> value(-100, 100);
+  for (int m = 1; m <= 130; ++m) {
+    std::vector<double> x(m), fast(m), slow(m), back(m);
+    for (double& v : x) v = value(rng);
+    ForwardDstI(x.data(), fast.data(), m, &basis);
+    DstI(x.data(), slow.data(), m, &basis);
+    DstI(slow.data(), back.data(), m, &basis);
+    double worst = 0, worst_definition = 0, worst_back = 0;
+    for (int k = 0; k < m; ++k) {
+      double definition = 0;
+      for (int n = 0; n < m; ++n) {
+        definition += std::sqrt(2.0 / (m + 1)) *
+                      std::sin(std::numbers::pi * (k + 1) * (n + 1) / (m + 1)) *
+                      x[n];
+      }
+      worst = std::max(worst, std::abs(fast[k] - slow[k]));
+      worst_definition =
+          std::max(worst_definition, std::abs(fast[k] - definition));
+      worst_back = std::max(worst_back, std::abs(back[k] - x[k]));
+    }
+    EXPECT_LT(worst, 1e-10) << m;
+    EXPECT_LT(worst_definition, 1e-10) << m;
+    EXPECT_LT(worst_back, 1e-10) << m;
+  }
+}
+
 TEST(PredictorTest, ARunOfZeroLevelsSettles) {
   ChannelHistory h;
   h.Commit(0, /*rotation=*/false);
