@@ -1,6 +1,7 @@
 #include "codec/group_encoder.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <memory>
 
@@ -582,9 +583,9 @@ void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
   scratch_.resize(m);
   if (m > 0) {
     for (int t = 0; t < m; ++t) scratch_[t] = (t + 1.0) / span;
-    DstI(scratch_.data(), prepared->ramp.data(), m, basis_.get());
+    ForwardDstI(scratch_.data(), prepared->ramp.data(), m, basis_.get());
     std::fill(scratch_.begin(), scratch_.end(), 1.0);
-    DstI(scratch_.data(), prepared->ones.data(), m, basis_.get());
+    ForwardDstI(scratch_.data(), prepared->ones.data(), m, basis_.get());
   }
   for (int i = 0; i < n; ++i) {
     const int c = layout_.channels[i];
@@ -616,8 +617,9 @@ void GroupEncoder::PrepareBlock(const motion::FrameMatrix& frames, bool intra) {
     }
     prepared->key_offset[i] = previous_y - origin;
     if (m > 0) {
-      DstI(scratch_.data(), prepared->interior.data() + size_t{1} * i * m, m,
-           basis_.get());
+      ForwardDstI(scratch_.data(),
+                  prepared->interior.data() + size_t{1} * i * m, m,
+                  basis_.get());
     }
     last_original_[i] = frames(f - 1, c);
   }
@@ -785,6 +787,27 @@ void GroupEncoder::EncodeBlock(const motion::FrameMatrix& frames, bool intra,
   coded_.m = m;
   // A size-only trial: FinishBlock, if it wins.
   if (recon != nullptr) FinishBlock(recon);
+}
+
+void GroupEncoder::AssignForBlockTrial(const GroupEncoder& from) {
+  assert(layout_.channels == from.layout_.channels);
+  GroupModels& m = models_;
+  const GroupModels& f = from.models_;
+  m.intra = f.intra;
+  m.step_delta = f.step_delta;
+  m.last = f.last;
+  m.key = f.key;
+  m.position_intra = f.position_intra;
+  m.position_key = f.position_key;
+  m.position_last = f.position_last;
+  m.coefficients = f.coefficients;
+  m.step_changed = f.step_changed;
+  coded_step_ = from.coded_step_;
+  history_ = from.history_;
+  last_original_ = from.last_original_;
+  prepared_ = from.prepared_;
+  intra_reset_ = from.intra_reset_;
+  coded_.pending = false;
 }
 
 void GroupEncoder::FinishBlock(motion::FrameMatrix* recon) {

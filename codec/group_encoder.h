@@ -97,6 +97,17 @@ class GroupEncoder {
   // otherwise.
   void FinishBlock(motion::FrameMatrix* recon);
 
+  // Block mode: this encoder becomes `from` (an encoder of the same group
+  // and stream, of which this one was once a copy) as far as block coding
+  // reads it: the block models, the step the decoder knows, the
+  // predictors, the last input and the prepared block. The low-delay and
+  // lossless models and every scratch buffer are left as they are (block
+  // coding never reads them before it writes them), and vectors keep their
+  // memory: for the trials of a block, a whole copy (34 KB of models, most
+  // of them low delay's, and an allocation per vector) took a third of
+  // block encoding at 16 kbit/s.
+  void AssignForBlockTrial(const GroupEncoder& from);
+
   // Block mode: does the part of EncodeBlock(frames, intra, ...) that does
   // not depend on the quantizer (unwrapping, the DSTs of the interior), so
   // that trial encodes of one block on copies of this encoder share it. Used

@@ -629,7 +629,8 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
   const int short_frames = frames == header_.block_frames ? 0 : frames;
   std::array<std::string, kNumJointGroups> payloads;
   // The trials: copies of a group's encoder that coded the block at an
-  // index (sizes only), and their payloads.
+  // index (sizes only), and their payloads; the copies go back to
+  // trial_pool_ for the next block.
   struct Trial {
     int index;
     std::unique_ptr<GroupEncoder> encoder;
@@ -651,7 +652,7 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
       if (!groups_[g]) continue;
       const int i = index >= 0 ? index : StepIndex(g);
       if (Trial* t = trial_at(g, i)) {
-        groups_[g] = std::move(t->encoder);
+        std::swap(groups_[g], t->encoder);  // the old one to the pool
         groups_[g]->FinishBlock(&packet.reconstruction);
         payloads[g] = std::move(t->payload);
         continue;
@@ -671,7 +672,14 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
         payloads[g] = t->payload;
         return;
       }
-      auto copy = std::make_unique<GroupEncoder>(*groups_[g]);
+      std::unique_ptr<GroupEncoder> copy;
+      if (trial_pool_[g].empty()) {
+        copy = std::make_unique<GroupEncoder>(*groups_[g]);
+      } else {
+        copy = std::move(trial_pool_[g].back());
+        trial_pool_[g].pop_back();
+        copy->AssignForBlockTrial(*groups_[g]);
+      }
       copy->EncodeBlock(input, intra, index, nullptr, &payloads[g]);
       trials[g].push_back({index, std::move(copy), payloads[g]});
     };
@@ -701,6 +709,9 @@ void StreamEncoder::EmitBlock(std::vector<EncodedPacket>* out) {
     }
   } else {
     encode_at(-1);
+  }
+  for (int g = 0; g < kNumJointGroups; ++g) {
+    for (Trial& t : trials[g]) trial_pool_[g].push_back(std::move(t.encoder));
   }
   packet.packet.first_frame = first;
   packet.packet.num_frames = frames;

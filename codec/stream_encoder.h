@@ -165,6 +165,11 @@ class StreamEncoder {
   motion::FrameMatrix block_;  // pending frames of the current block
   int block_fill_ = 0;
   int block_target_ = 0;  // frames of the current block (BlockFramesFrom)
+  // Block mode, per group: encoders that held trials of earlier blocks,
+  // for the next block's (GroupEncoder::AssignForBlockTrial).
+  std::array<std::vector<std::unique_ptr<GroupEncoder>>,
+             motion::kNumJointGroups>
+      trial_pool_;
   // Block mode: the index of the last rate-controlled block, per group
   // (per-group targets) and for the stream (the last entry).
   std::array<int, motion::kNumJointGroups + 1> last_block_index_ = [] {
