@@ -94,6 +94,33 @@ const double* DstBasis::For(int m) {
   return basis.data();
 }
 
+namespace {
+
+// Four running sums of row[n] x[n], n = 0..count-1, by n mod 4 (the tail
+// into the first): the adds of one sum wait for each other, four
+// independent ones keep the pipeline full (codec_speed --mode block:
+// encode 6.4-7.1 -> 7.3-8.2, decode 36 -> 41-44 M channel-samples/s). The
+// order is fixed, so encoder and decoder compute the same bits.
+struct RunningSums {
+  double a0 = 0, a1 = 0, a2 = 0, a3 = 0;
+  double Total() const { return (a0 + a1) + (a2 + a3); }
+};
+
+RunningSums SumProducts(const double* row, const double* x, int count) {
+  RunningSums s;
+  const int quads = count / 4 * 4;
+  for (int n = 0; n < quads; n += 4) {
+    s.a0 += row[n] * x[n];
+    s.a1 += row[n + 1] * x[n + 1];
+    s.a2 += row[n + 2] * x[n + 2];
+    s.a3 += row[n + 3] * x[n + 3];
+  }
+  for (int n = quads; n < count; ++n) s.a0 += row[n] * x[n];
+  return s;
+}
+
+}  // namespace
+
 void DstI(const double* in, double* out, int m, DstBasis* basis) {
   const double* matrix = basis->For(m);
   // Trailing zero inputs add nothing: skip them (the decoder's coefficients
@@ -102,23 +129,8 @@ void DstI(const double* in, double* out, int m, DstBasis* basis) {
   // inputs, so they compute the same bits.
   int used = m;
   while (used > 0 && in[used - 1] == 0.0) --used;
-  // Four running sums (n mod 4), added pairwise at the end: the adds of one
-  // sum wait for each other, four independent ones keep the pipeline full
-  // (codec_speed --mode block: encode 6.4-7.1 -> 7.3-8.2, decode 36 -> 41-44
-  // M channel-samples/s). The order is fixed, so encoder and decoder
-  // still compute the same bits.
-  const int quads = used / 4 * 4;
   for (int k = 0; k < m; ++k) {
-    const double* row = matrix + static_cast<size_t>(k) * m;
-    double a0 = 0, a1 = 0, a2 = 0, a3 = 0;
-    for (int n = 0; n < quads; n += 4) {
-      a0 += row[n] * in[n];
-      a1 += row[n + 1] * in[n + 1];
-      a2 += row[n + 2] * in[n + 2];
-      a3 += row[n + 3] * in[n + 3];
-    }
-    for (int n = quads; n < used; ++n) a0 += row[n] * in[n];
-    out[k] = (a0 + a1) + (a2 + a3);
+    out[k] = SumProducts(matrix + static_cast<size_t>(k) * m, in, used).Total();
   }
 }
 
@@ -133,21 +145,12 @@ void ForwardDstI(const double* in, double* out, int m, DstBasis* basis) {
     sums[n] = in[n] + in[m - 1 - n];
     differences[n] = in[n] - in[m - 1 - n];
   }
-  const int quads = half / 4 * 4;
   for (int k = 0; k < m; ++k) {
     const double* row = matrix + static_cast<size_t>(k) * m;
-    const double* x = k % 2 == 0 ? sums : differences;
-    double a0 = 0, a1 = 0, a2 = 0, a3 = 0;
-    for (int n = 0; n < quads; n += 4) {
-      a0 += row[n] * x[n];
-      a1 += row[n + 1] * x[n + 1];
-      a2 += row[n + 2] * x[n + 2];
-      a3 += row[n + 3] * x[n + 3];
-    }
-    for (int n = quads; n < half; ++n) a0 += row[n] * x[n];
+    RunningSums s = SumProducts(row, k % 2 == 0 ? sums : differences, half);
     // The middle input of an odd length: its entry is 0 in odd rows.
-    if (m % 2 == 1 && k % 2 == 0) a1 += row[half] * in[half];
-    out[k] = (a0 + a1) + (a2 + a3);
+    if (m % 2 == 1 && k % 2 == 0) s.a1 += row[half] * in[half];
+    out[k] = s.Total();
   }
 }
 
