@@ -106,7 +106,11 @@ struct RunningSums {
   double Total() const { return (a0 + a1) + (a2 + a3); }
 };
 
-RunningSums SumProducts(const double* row, const double* x, int count) {
+// Always inlined: as a call, block encoding took 4.6 % more instructions
+// (callgrind, one pass of codec_speed --mode block) and decoding 8.8 %.
+[[gnu::always_inline]] inline RunningSums SumProducts(const double* row,
+                                                      const double* x,
+                                                      int count) {
   RunningSums s;
   const int quads = count / 4 * 4;
   for (int n = 0; n < quads; n += 4) {
