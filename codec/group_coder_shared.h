@@ -245,8 +245,12 @@ inline constexpr int kCoefficientContexts = 8;
 int CoefficientContext(int k);
 
 // The adaptive models of one group. Reset at every intra frame.
+// Block coding reads only step_changed, step_delta, intra, last, key, the
+// position_ contexts and coefficients: a context it comes to read must be
+// added to GroupEncoder::AssignForBlockTrial too (a trial coded with a stale
+// one would not decode: the determinism tests catch it).
 struct GroupModels {
-  IntegerContext rotation;  // low-delay residuals / block coefficients
+  IntegerContext rotation;  // low-delay residuals
   // Low delay: the components of joints (JointBasis), by rank.
   std::array<IntegerContext, 3> component;
   IntegerContext translation;

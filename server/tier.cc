@@ -83,7 +83,8 @@ absl::Status Tier::Encode(const FrameBatch& batch) {
     }
   }
   // A live stream never ends, so a target out of reach is said as soon as
-  // the encoder finds it (and taken back if it finds otherwise).
+  // the encoder finds it; once said it stays (the encoder withdraws a report
+  // only at the end of a stream), while its numbers follow the stream.
   std::string warning = encoder_->rate_warning();
   if (warning != encoder_warning_) {
     encoder_warning_ = warning;
