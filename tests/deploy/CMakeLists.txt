@@ -1,10 +1,21 @@
-# Checks of deploy/ and of the tools it uses (scripts run by CTest).
+# Checks of deploy/: promtool, the dashboard's JSON, its and the alerts'
+# queries against a real Prometheus scraping a live mocastd, and
+# `mocast health`.
 # Exit code 77 means skipped (a tool is missing), with the reason printed.
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(dir ${CMAKE_CURRENT_SOURCE_DIR})
 set(mocastd $<TARGET_FILE:mocastd>)
 set(mocast $<TARGET_FILE:mocast>)
 
+add_test(NAME deploy_promtool COMMAND bash ${dir}/promtool_test.sh)
+add_test(NAME deploy_dashboard_lint
+  COMMAND ${Python3_EXECUTABLE} ${dir}/dashboard_lint_test.py)
+add_test(NAME deploy_live_queries
+  COMMAND ${Python3_EXECUTABLE} ${dir}/live_queries_test.py ${mocastd} ${mocast})
 add_test(NAME deploy_health
   COMMAND ${Python3_EXECUTABLE} ${dir}/health_test.py ${mocastd} ${mocast})
-set_tests_properties(deploy_health PROPERTIES TIMEOUT 400 SKIP_RETURN_CODE 77)
+
+set_tests_properties(deploy_promtool deploy_dashboard_lint
+  PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+set_tests_properties(deploy_live_queries deploy_health
+  PROPERTIES TIMEOUT 400 SKIP_RETURN_CODE 77)
