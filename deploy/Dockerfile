@@ -41,7 +41,8 @@ RUN apt-get update -q \
     && xargs -a /usr/share/mocast/runtime-packages \
          apt-get install -y -q --no-install-recommends \
     && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin \
-    && useradd --system --uid 10001 --user-group --home-dir /nonexistent \
+    && groupadd --system --gid 10001 mocast \
+    && useradd --system --uid 10001 --gid 10001 --home-dir /nonexistent \
          --no-create-home --shell /usr/sbin/nologin mocast
 COPY --from=build /out/bin/mocastd /out/bin/mocast /usr/local/bin/
 ARG VERSION=0.1.0
