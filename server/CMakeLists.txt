@@ -15,3 +15,6 @@ target_link_libraries(mocast_server PUBLIC
 
 add_executable(mocastd main.cc)
 target_link_libraries(mocastd PRIVATE mocast_server)
+
+# server/web/: the web viewer's endpoint, in mocast_server (web/web.cmake).
+include(${CMAKE_CURRENT_SOURCE_DIR}/web/web.cmake)

@@ -39,6 +39,9 @@ int main(int argc, char** argv) {
   if (!(*server)->metrics_url().empty()) {
     std::printf("metrics on %s\n", (*server)->metrics_url().c_str());
   }
+  if (!(*server)->web_url().empty()) {
+    std::printf("web viewer on %s\n", (*server)->web_url().c_str());
+  }
   std::fflush(stdout);
 
   int signal_number = 0;

@@ -34,6 +34,16 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
                      server->metrics_->port(), "/metrics");
   }
 
+  if (!config.web_listen.empty()) {
+    web::WebOptions web_options;
+    web_options.listen = config.web_listen;
+    ASSIGN_OR_RETURN(
+        server->web_,
+        web::WebEndpoint::Start(std::move(web_options), server->hub_.get(),
+                                server->ticker_.get()));
+    server->web_url_ = server->web_->url();
+  }
+
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -77,6 +87,7 @@ void MocastServer::Shutdown(absl::Duration grace) {
   // batch is refused.
   if (hub_ != nullptr) hub_->Shutdown();
   if (ticker_ != nullptr) ticker_->Stop();
+  web_.reset();  // its sessions got 1001 from the hub and the ticker
   if (server_ != nullptr) {
     server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
     server_->Wait();

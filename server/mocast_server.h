@@ -22,6 +22,7 @@
 #include "server/server_config.h"
 #include "server/stats_ticker.h"
 #include "server/stream_hub.h"
+#include "server/web/web_endpoint.h"
 
 namespace mocast::server {
 
@@ -46,6 +47,10 @@ class MocastServer {
   // "http://127.0.0.1:9464/metrics", or empty.
   const std::string& metrics_url() const { return metrics_url_; }
 
+  // "http://127.0.0.1:8080/" (the web viewer), or empty.
+  const std::string& web_url() const { return web_url_; }
+  int web_port() const { return web_ == nullptr ? 0 : web_->port(); }
+
   StreamHub& hub() { return *hub_; }
   const MetricsExporter& exporter() const { return *exporter_; }
 
@@ -61,6 +66,8 @@ class MocastServer {
   std::shared_ptr<MetricsExporter> exporter_;
   std::unique_ptr<MetricsEndpoint> metrics_;
   std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<web::WebEndpoint> web_;
+  std::string web_url_;
   std::string address_;
   std::string metrics_url_;
   int port_ = 0;

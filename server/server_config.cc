@@ -8,6 +8,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "server/metrics_exporter.h"
+#include "server/web/web_endpoint.h"
 
 namespace mocast::server {
 
@@ -119,6 +120,20 @@ void AddServerFlags(CLI::App* app, ServerConfig* config) {
                   "Seconds of the sliding window of the quality measures "
                   "and the measured rate")
       ->capture_default_str();
+  app->add_option_function<std::string>(
+      "--web-listen",
+      [config](const std::string& text) {
+        absl::StatusOr<std::string> address = web::NormalizeListenAddress(text);
+        if (!address.ok()) {
+          throw CLI::ValidationError("--web-listen",
+                                     std::string(address.status().message()));
+        }
+        config->web_listen = *address;
+      },
+      "Web viewer address (live avatars and quality in the browser, "
+      "WebSocket at /ws), HOST:PORT, :PORT or PORT (the last two on "
+      "127.0.0.1; port 0: any free port; the URL is printed). Off unless "
+      "given");
 }
 
 }  // namespace mocast::server

@@ -20,6 +20,9 @@ struct ServerConfig {
   // Prometheus endpoint address (path /metrics); empty: none.
   std::string metrics_listen = "127.0.0.1:9464";
   HubOptions hub;
+  // Web viewer address (server/web/web_endpoint.h), "HOST:PORT" as
+  // web::NormalizeListenAddress gives it; empty: none.
+  std::string web_listen;
 };
 
 // Parses "1000,4000,16000" (bit/s). InvalidArgument for an empty list or an
