@@ -4,6 +4,8 @@
 #include <optional>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "motion/joint_group.h"
 #include "nlohmann/json.hpp"
 #include "proto/convert.h"
@@ -201,6 +203,7 @@ std::string StatsJson(const StreamStats& stats) {
   for (const TierStats& tier : stats.tiers) tiers.push_back(TierJson(tier));
   const json message = {{"type", "stats"},
                         {"stream", stats.stream},
+                        {"server_time_us", absl::ToUnixMicros(absl::Now())},
                         {"subscribers", stats.subscribers},
                         {"frames_ingested", stats.frames_ingested},
                         {"tiers", tiers}};

@@ -60,7 +60,8 @@ std::string StartJson(const SubscriptionStartInfo& start);
 // {"type":"gap","frames_skipped":..,"resume_sequence":..}.
 std::string GapJson(const GapInfo& gap);
 
-// {"type":"stats",...}: the fields of GetStreamStats.
+// {"type":"stats","server_time_us":..,...}: the fields of GetStreamStats,
+// and when they were written (wall clock, microseconds since 1970).
 std::string StatsJson(const StreamStats& stats);
 
 // {"type":"list","streams":[{"name","sample_rate_hz","num_joints",

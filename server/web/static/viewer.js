@@ -273,7 +273,7 @@ class StreamView {
     this.charts.rate.push(t, {measured: tier.measured_bitrate_bps, target: tier.bitrate_bps});
     for (const chart of Object.values(this.charts)) chart.draw();
     this.el.dataset.shown = JSON.stringify({
-      t_ms: Date.now(), tier_bps: tier.bitrate_bps, target_bps: tier.bitrate_bps,
+      t_ms: Date.now(), server_time_us: stats.server_time_us, tier_bps: tier.bitrate_bps, target_bps: tier.bitrate_bps,
       measured_bps: tier.measured_bitrate_bps, psnr, vpsnr});
   }
 
