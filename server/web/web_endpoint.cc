@@ -74,27 +74,21 @@ absl::StatusOr<std::unique_ptr<WebEndpoint>> WebEndpoint::Start(
   const WebOptions& o = endpoint->options_;
   // One worker per WebSocket session, and a few for the files.
   const std::string threads = absl::StrCat(o.max_sessions + 8);
-  const char* config[] = {"listening_ports",
-                          o.listen.c_str(),
-                          "document_root",
-                          o.static_dir.c_str(),
-                          "num_threads",
-                          threads.c_str(),
-                          "enable_directory_listing",
-                          "no",
-                          "request_timeout_ms",
-                          "10000",
-                          // An idle session is pinged every 5 s; one that
-                          // stops answering is dropped.
-                          "websocket_timeout_ms",
-                          "5000",
-                          "enable_websocket_ping_pong",
-                          "yes",
-                          "static_file_max_age",
-                          "0",
-                          "additional_header",
-                          "X-Content-Type-Options: nosniff",
-                          nullptr};
+  // Name and value pairs. An idle session is pinged every 5 s
+  // (websocket_timeout_ms); one that stops answering is dropped.
+  // clang-format off
+  const char* config[] = {
+      "listening_ports", o.listen.c_str(),
+      "document_root", o.static_dir.c_str(),
+      "num_threads", threads.c_str(),
+      "enable_directory_listing", "no",
+      "request_timeout_ms", "10000",
+      "websocket_timeout_ms", "5000",
+      "enable_websocket_ping_pong", "yes",
+      "static_file_max_age", "0",
+      "additional_header", "X-Content-Type-Options: nosniff",
+      nullptr};
+  // clang-format on
   mg_callbacks callbacks{};
   callbacks.log_message = QuietLog;
   endpoint->context_ = mg_start(&callbacks, nullptr, config);
