@@ -438,3 +438,50 @@ TEST(WebEndpointTest, ClosePayloadsAndCodes) {
 
 }  // namespace
 }  // namespace mocast::server
+
+namespace mocast::server {
+namespace {
+
+// The authorize hook (WebOptions::authorize) sees each request with its
+// token and closes the session with the status it returns.
+TEST(WebEndpointTest, AuthorizeHookSeesTheTokenAndClosesWithItsStatus) {
+  StreamHub hub{HubOptions()};
+  StatsTicker ticker;
+  ticker.Start();
+  web::WebOptions options;
+  options.listen = "127.0.0.1:0";
+  options.authorize = [](const web::WebRequest& request) {
+    if (request.token.empty()) return absl::UnauthenticatedError("no token");
+    if (request.token != "let-me-in") {
+      return absl::PermissionDeniedError("this token may not list streams");
+    }
+    return absl::OkStatus();
+  };
+  absl::StatusOr<std::unique_ptr<web::WebEndpoint>> endpoint =
+      web::WebEndpoint::Start(options, &hub, &ticker);
+  ASSERT_TRUE(endpoint.ok()) << endpoint.status();
+  const int port = (*endpoint)->port();
+  for (const auto& [request, code] : std::vector<std::pair<std::string, int>>{
+           {R"({"op":"list"})", 4401},
+           {R"({"op":"list","token":"guess"})", 4403}}) {
+    WsClient client(port);
+    ASSERT_TRUE(client.connected());
+    ASSERT_TRUE(client.SendText(request));
+    std::optional<WsMessage> close = client.ReadUntilClose(10);
+    ASSERT_TRUE(close.has_value()) << request;
+    EXPECT_EQ(close->close_code(), code) << request;
+  }
+  WsClient allowed(port);
+  ASSERT_TRUE(allowed.connected());
+  ASSERT_TRUE(allowed.SendText(R"({"op":"list","token":"let-me-in"})"));
+  std::optional<WsMessage> list = allowed.Read();
+  ASSERT_TRUE(list.has_value());
+  EXPECT_EQ(list->opcode, 1);
+  EXPECT_THAT(list->payload, HasSubstr("\"type\":\"list\""));
+  allowed.Close();
+  (*endpoint)->Stop();
+  ticker.Stop();
+}
+
+}  // namespace
+}  // namespace mocast::server

@@ -35,20 +35,22 @@ const controls = new OrbitControls(camera, canvas);
 controls.target.set(0, 30, 0);
 controls.enableDamping = true;
 let grid = null;
-let framed = false;
 
-function frameRoom(height) {
+// Frames every avatar of the room: called when one starts or leaves.
+function frameRoom() {
+  const heights = views.filter((v) => v.height).map((v) => v.height);
+  if (heights.length === 0) return;
+  const h = Math.max(...heights);
+  const width = (views.length - 1) * 1.6 * h + h;
+  const distance = Math.max(h * 2.3, width * 1.4);
   if (grid) scene.remove(grid);
-  grid = new THREE.GridHelper(height * 12, 24, 0x3a414d, 0x262b33);
+  grid = new THREE.GridHelper(Math.max(h * 12, width * 3), 24, 0x3a414d, 0x262b33);
   scene.add(grid);
-  if (!framed) {
-    framed = true;
-    camera.near = height * 0.01;
-    camera.far = height * 100;
-    camera.position.set(height * 0.7, height * 0.9, height * 2.3);
-    controls.target.set(0, height * 0.5, 0);
-    camera.updateProjectionMatrix();
-  }
+  camera.near = h * 0.01;
+  camera.far = distance * 50;
+  controls.target.set(controls.target.x, h * 0.5, controls.target.z);
+  camera.position.set(controls.target.x + distance * 0.3, h * 0.9, controls.target.z + distance);
+  camera.updateProjectionMatrix();
 }
 
 function resize() {
@@ -243,8 +245,8 @@ class StreamView {
       if (this.originalMesh) this.originalMesh.dispose(scene);
       this.originalMesh = mesh;
     }
-    frameRoom(feed.model.height);
     this.height = feed.model.height;
+    if (feed === this.main) frameRoom();
     updateLegend();
   }
 
@@ -318,6 +320,7 @@ class StreamView {
     views.splice(views.indexOf(this), 1);
     renderList();
     updateLegend();
+    frameRoom();
   }
 }
 
