@@ -10,7 +10,7 @@ target_link_libraries(mocast_server PUBLIC
   mocast_proto mocast_codec mocast_metrics mocast_motion
   gRPC::grpc++ gRPC::grpc++_reflection
   prometheus-cpp::core prometheus-cpp::pull
-  CLI11::CLI11
+  CLI11::CLI11 OpenSSL::Crypto
   absl::status absl::statusor absl::strings absl::synchronization absl::time)
 
 add_executable(mocastd main.cc)

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include "CLI/CLI.hpp"
 #include "server/mocast_server.h"
@@ -17,7 +18,8 @@ int main(int argc, char** argv) {
       "tiers, fans the packets out to subscribers and measures their "
       "quality (PSNR, VPSNR), reported by GetStreamStats, WatchStats and "
       "the Prometheus endpoint. gRPC health checking and reflection are "
-      "enabled. SIGINT or SIGTERM stops it: subscribers get UNAVAILABLE."};
+      "enabled. SIGINT or SIGTERM stops it: subscribers get UNAVAILABLE. "
+      "SIGHUP reloads the --auth-tokens file."};
   mocast::server::AddServerFlags(&app, &config);
   CLI11_PARSE(app, argc, argv);
 
@@ -27,6 +29,7 @@ int main(int argc, char** argv) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   auto server = mocast::server::MocastServer::Start(config);
@@ -39,10 +42,28 @@ int main(int argc, char** argv) {
   if (!(*server)->metrics_url().empty()) {
     std::printf("metrics on %s\n", (*server)->metrics_url().c_str());
   }
+  for (const std::string& warning :
+       mocast::server::AuthWarnings(config.auth, config.listen)) {
+    std::fprintf(stderr, "mocastd: warning: %s\n", warning.c_str());
+  }
   std::fflush(stdout);
 
   int signal_number = 0;
-  sigwait(&signals, &signal_number);
+  // SIGHUP reloads the token file (a bad one keeps the old tokens); SIGINT
+  // and SIGTERM stop.
+  while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
+    const auto reloaded = (*server)->ReloadAuthTokens();
+    if (reloaded.ok()) {
+      std::printf(
+          "mocastd: SIGHUP: reloaded the token file: grants %zu, calls "
+          "ended %zu\n",
+          reloaded->grants, reloaded->calls_ended);
+      std::fflush(stdout);
+    } else {
+      std::fprintf(stderr, "mocastd: SIGHUP: %s (nothing changed)\n",
+                   std::string(reloaded.status().message()).c_str());
+    }
+  }
   std::printf("mocastd: signal %d, shutting down\n", signal_number);
   std::fflush(stdout);
   (*server)->Shutdown();

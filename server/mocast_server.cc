@@ -7,6 +7,7 @@
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "motion/status_macros.h"
+#include "server/auth_tls.h"
 
 namespace mocast::server {
 
@@ -21,8 +22,14 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
   std::unique_ptr<MocastServer> server(new MocastServer());
   server->hub_ = std::make_unique<StreamHub>(config.hub);
   server->ticker_ = std::make_unique<StatsTicker>();
-  server->service_ = std::make_unique<MotionService>(server->hub_.get(),
-                                                     server->ticker_.get());
+  if (!config.auth.tokens_file.empty()) {
+    ASSIGN_OR_RETURN(server->authorizer_,
+                     Authorizer::FromFile(config.auth.tokens_file));
+  }
+  ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
+                   MakeServerCredentials(config.auth));
+  server->service_ = std::make_unique<MotionService>(
+      server->hub_.get(), server->ticker_.get(), server->authorizer_.get());
   server->exporter_ = std::make_shared<MetricsExporter>(server->hub_.get());
 
   if (!config.metrics_listen.empty()) {
@@ -37,8 +44,7 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(),
-                           &server->port_);
+  builder.AddListeningPort(config.listen, credentials, &server->port_);
   builder.RegisterService(server->service_.get());
   server->server_ = builder.BuildAndStart();
   if (server->server_ == nullptr || server->port_ == 0) {
@@ -56,6 +62,13 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
 }
 
 MocastServer::~MocastServer() { Shutdown(); }
+
+absl::StatusOr<Authorizer::ReloadSummary> MocastServer::ReloadAuthTokens() {
+  if (authorizer_ == nullptr) {
+    return absl::FailedPreconditionError("no --auth-tokens file to reload");
+  }
+  return authorizer_->Reload();
+}
 
 int MocastServer::metrics_port() const {
   return metrics_ == nullptr ? 0 : metrics_->port();

@@ -6,6 +6,10 @@
 // Thread-safe. Shutdown() ends every subscription with UNAVAILABLE, then
 // stops the gRPC server (calls still open after a short grace period are
 // cancelled) and the metrics endpoint.
+//
+// With --auth-tokens an Authorizer gates MotionService (health and
+// reflection stay open); with --tls-cert the port serves TLS
+// (server/auth_tls.h).
 #ifndef MOCAST_SERVER_MOCAST_SERVER_H_
 #define MOCAST_SERVER_MOCAST_SERVER_H_
 
@@ -17,6 +21,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
+#include "server/authorizer.h"
 #include "server/metrics_exporter.h"
 #include "server/motion_service.h"
 #include "server/server_config.h"
@@ -48,6 +53,12 @@ class MocastServer {
 
   StreamHub& hub() { return *hub_; }
   const MetricsExporter& exporter() const { return *exporter_; }
+  // Null without --auth-tokens.
+  Authorizer* authorizer() { return authorizer_.get(); }
+
+  // Re-reads the token file (Authorizer::Reload); FailedPrecondition
+  // without --auth-tokens.
+  absl::StatusOr<Authorizer::ReloadSummary> ReloadAuthTokens();
 
   // Idempotent; `grace` bounds the wait for open calls.
   void Shutdown(absl::Duration grace = absl::Seconds(2));
@@ -55,6 +66,8 @@ class MocastServer {
  private:
   MocastServer() = default;
 
+  // First, so that it outlives the calls that hold its CallAuths.
+  std::unique_ptr<Authorizer> authorizer_;
   std::unique_ptr<StreamHub> hub_;
   std::unique_ptr<StatsTicker> ticker_;
   std::unique_ptr<MotionService> service_;

@@ -1,8 +1,11 @@
 #include "server/motion_service.h"
 
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "motion/status_macros.h"
 #include "server/publish_reactor.h"
 #include "server/status_convert.h"
 #include "server/subscribe_reactor.h"
@@ -10,26 +13,87 @@
 #include "server/wire_convert.h"
 
 namespace mocast::server {
+namespace {
+
+// A streaming call refused before its reactor: finishes with `status`.
+template <class Reactor>
+class RefusedReactor final : public Reactor {
+ public:
+  explicit RefusedReactor(const absl::Status& status) {
+    this->Finish(ToGrpcStatus(status));
+  }
+  void OnDone() override { delete this; }
+};
+
+std::vector<absl::string_view> AuthorizationValues(
+    const grpc::CallbackServerContext& context) {
+  std::vector<absl::string_view> values;
+  const auto [first, last] =
+      context.client_metadata().equal_range("authorization");
+  for (auto it = first; it != last; ++it) {
+    values.emplace_back(it->second.data(), it->second.size());
+  }
+  return values;
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<CallAuth>> MotionService::Authenticate(
+    grpc::CallbackServerContext* context) const {
+  if (authorizer_ == nullptr) return std::unique_ptr<CallAuth>();
+  ASSIGN_OR_RETURN(Identity identity,
+                   authorizer_->Authenticate(AuthorizationValues(*context)));
+  return std::make_unique<CallAuth>(authorizer_, std::move(identity));
+}
+
+absl::StatusOr<std::unique_ptr<CallAuth>> MotionService::Admit(
+    grpc::CallbackServerContext* context, Role role,
+    absl::string_view stream) const {
+  ASSIGN_OR_RETURN(std::unique_ptr<CallAuth> auth, Authenticate(context));
+  if (auth != nullptr) RETURN_IF_ERROR(auth->Permit(role, stream));
+  return auth;
+}
 
 grpc::ServerReadReactor<v1::PublishRequest>* MotionService::Publish(
     grpc::CallbackServerContext* context, v1::PublishResponse* response) {
-  return new PublishReactor(hub_, context, response);
+  // The stream and so the permission come with the header.
+  absl::StatusOr<std::unique_ptr<CallAuth>> auth = Authenticate(context);
+  if (!auth.ok()) {
+    return new RefusedReactor<grpc::ServerReadReactor<v1::PublishRequest>>(
+        auth.status());
+  }
+  return new PublishReactor(hub_, context, response, *std::move(auth));
 }
 
 grpc::ServerWriteReactor<v1::SubscribeResponse>* MotionService::Subscribe(
-    grpc::CallbackServerContext* /*context*/,
-    const v1::SubscribeRequest* request) {
-  return new SubscribeReactor(hub_, *request);
+    grpc::CallbackServerContext* context, const v1::SubscribeRequest* request) {
+  absl::StatusOr<std::unique_ptr<CallAuth>> auth =
+      Admit(context, Role::kSubscribe, request->stream());
+  if (!auth.ok()) {
+    return new RefusedReactor<grpc::ServerWriteReactor<v1::SubscribeResponse>>(
+        auth.status());
+  }
+  return new SubscribeReactor(hub_, *request, *std::move(auth));
 }
 
 grpc::ServerUnaryReactor* MotionService::ListStreams(
     grpc::CallbackServerContext* context,
     const v1::ListStreamsRequest* /*request*/,
     v1::ListStreamsResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::StatusOr<std::unique_ptr<CallAuth>> auth = Authenticate(context);
+  if (!auth.ok()) {
+    reactor->Finish(ToGrpcStatus(auth.status()));
+    return reactor;
+  }
   for (const std::shared_ptr<Stream>& stream : hub_->Streams()) {
+    // A token sees only the streams it may subscribe to.
+    if (*auth != nullptr &&
+        !(*auth)->identity().May(Role::kSubscribe, stream->name())) {
+      continue;
+    }
     StatsToProto(stream->Stats(), response->add_streams());
   }
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   reactor->Finish(grpc::Status::OK);
   return reactor;
 }
@@ -37,8 +101,11 @@ grpc::ServerUnaryReactor* MotionService::ListStreams(
 grpc::ServerUnaryReactor* MotionService::GetStreamStats(
     grpc::CallbackServerContext* context,
     const v1::GetStreamStatsRequest* request, v1::StreamStats* response) {
-  absl::Status status;
-  if (std::shared_ptr<Stream> stream = hub_->Find(request->stream())) {
+  absl::Status status =
+      Admit(context, Role::kSubscribe, request->stream()).status();
+  if (!status.ok()) {
+    // Refused before the lookup: a token learns nothing of other streams.
+  } else if (std::shared_ptr<Stream> stream = hub_->Find(request->stream())) {
     StatsToProto(stream->Stats(), response);
   } else {
     status = absl::NotFoundError(
@@ -50,9 +117,15 @@ grpc::ServerUnaryReactor* MotionService::GetStreamStats(
 }
 
 grpc::ServerWriteReactor<v1::StreamStats>* MotionService::WatchStats(
-    grpc::CallbackServerContext* /*context*/,
+    grpc::CallbackServerContext* context,
     const v1::WatchStatsRequest* request) {
-  return new WatchStatsReactor(hub_, ticker_, *request);
+  absl::StatusOr<std::unique_ptr<CallAuth>> auth =
+      Admit(context, Role::kSubscribe, request->stream());
+  if (!auth.ok()) {
+    return new RefusedReactor<grpc::ServerWriteReactor<v1::StreamStats>>(
+        auth.status());
+  }
+  return new WatchStatsReactor(hub_, ticker_, *request, *std::move(auth));
 }
 
 }  // namespace mocast::server

@@ -4,12 +4,20 @@
 // server/watch_stats_reactor.h); the unary ones answer from the hub's
 // statistics. Errors reach the wire through ToGrpcStatus only.
 //
-// Thread-safe; `hub` and `ticker` must outlive the service.
+// With an authorizer, every call is authenticated first (UNAUTHENTICATED)
+// and checked for its role on its stream (PERMISSION_DENIED); ListStreams
+// lists the streams the token may subscribe to; the streaming calls hold a
+// CallAuth that a reload of the token file can end them through.
+//
+// Thread-safe; `hub`, `ticker` and `authorizer` must outlive the service.
 #ifndef MOCAST_SERVER_MOTION_SERVICE_H_
 #define MOCAST_SERVER_MOTION_SERVICE_H_
 
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "grpcpp/grpcpp.h"
 #include "mocast/v1/mocast.grpc.pb.h"
+#include "server/authorizer.h"
 #include "server/stats_ticker.h"
 #include "server/stream_hub.h"
 
@@ -17,8 +25,10 @@ namespace mocast::server {
 
 class MotionService final : public v1::MotionService::CallbackService {
  public:
-  MotionService(StreamHub* hub, StatsTicker* ticker)
-      : hub_(hub), ticker_(ticker) {}
+  // `authorizer` null: every call is let in.
+  MotionService(StreamHub* hub, StatsTicker* ticker,
+                Authorizer* authorizer = nullptr)
+      : hub_(hub), ticker_(ticker), authorizer_(authorizer) {}
 
   grpc::ServerReadReactor<v1::PublishRequest>* Publish(
       grpc::CallbackServerContext* context,
@@ -43,8 +53,17 @@ class MotionService final : public v1::MotionService::CallbackService {
       const v1::WatchStatsRequest* request) override;
 
  private:
+  // The call's CallAuth (null when auth is off), or why it is refused.
+  absl::StatusOr<std::unique_ptr<CallAuth>> Authenticate(
+      grpc::CallbackServerContext* context) const;
+  // Authenticate, then Permit `role` on `stream`.
+  absl::StatusOr<std::unique_ptr<CallAuth>> Admit(
+      grpc::CallbackServerContext* context, Role role,
+      absl::string_view stream) const;
+
   StreamHub* const hub_;
   StatsTicker* const ticker_;
+  Authorizer* const authorizer_;
 };
 
 }  // namespace mocast::server

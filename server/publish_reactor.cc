@@ -12,8 +12,12 @@ namespace mocast::server {
 
 PublishReactor::PublishReactor(StreamHub* hub,
                                grpc::CallbackServerContext* context,
-                               v1::PublishResponse* response)
-    : hub_(hub), context_(context), response_(response) {
+                               v1::PublishResponse* response,
+                               std::unique_ptr<CallAuth> auth)
+    : hub_(hub),
+      context_(context),
+      response_(response),
+      auth_(std::move(auth)) {
   StartRead(&request_);
 }
 
@@ -48,7 +52,19 @@ absl::Status PublishReactor::Handle() {
     }
     ASSIGN_OR_RETURN(proto::StreamDescription description,
                      proto::StreamHeaderFromProto(request_.header()));
+    if (auth_ != nullptr) {
+      RETURN_IF_ERROR(auth_->Permit(Role::kPublish, description.name));
+    }
     ASSIGN_OR_RETURN(stream_, hub_->CreateStream(std::move(description)));
+    if (auth_ != nullptr) {
+      auth_->Track(Role::kPublish, stream_->name(),
+                   [hub = hub_, stream = stream_](const absl::Status&) {
+                     hub->EndStream(stream, absl::CancelledError(absl::StrCat(
+                                                "stream \"", stream->name(),
+                                                "\" ended: its publisher's "
+                                                "token was withdrawn")));
+                   });
+    }
     return absl::OkStatus();
   }
   if (!request_.has_frames()) {
@@ -67,7 +83,9 @@ absl::Status PublishReactor::Handle() {
 void PublishReactor::End(const absl::Status& status) {
   if (stream_ != nullptr) hub_->EndStream(stream_, status);
   response_->set_frames_accepted(frames_accepted_);
-  Finish(ToGrpcStatus(status));
+  const absl::Status withdrawn =
+      auth_ != nullptr ? auth_->withdrawn() : absl::OkStatus();
+  Finish(ToGrpcStatus(withdrawn.ok() ? status : withdrawn));
 }
 
 void PublishReactor::OnDone() { delete this; }

@@ -66,6 +66,10 @@ absl::Status ValidateServerConfig(const ServerConfig& config) {
     return absl::InvalidArgumentError(
         "--quality-window must be a positive number of seconds");
   }
+  if (absl::Status auth = ValidateAuthConfig(config.auth, config.listen);
+      !auth.ok()) {
+    return auth;
+  }
   return absl::OkStatus();
 }
 
@@ -119,6 +123,7 @@ void AddServerFlags(CLI::App* app, ServerConfig* config) {
                   "Seconds of the sliding window of the quality measures "
                   "and the measured rate")
       ->capture_default_str();
+  AddAuthFlags(app, &config->auth);
 }
 
 }  // namespace mocast::server

@@ -10,6 +10,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "server/auth_config.h"
 #include "server/stream_hub.h"
 
 namespace mocast::server {
@@ -20,6 +21,8 @@ struct ServerConfig {
   // Prometheus endpoint address (path /metrics); empty: none.
   std::string metrics_listen = "127.0.0.1:9464";
   HubOptions hub;
+  // Tokens, TLS (server/auth_config.h).
+  AuthConfig auth;
 };
 
 // Parses "1000,4000,16000" (bit/s). InvalidArgument for an empty list or an

@@ -8,7 +8,9 @@
 namespace mocast::server {
 
 SubscribeReactor::SubscribeReactor(StreamHub* hub,
-                                   const v1::SubscribeRequest& request) {
+                                   const v1::SubscribeRequest& request,
+                                   std::unique_ptr<CallAuth> auth)
+    : auth_(std::move(auth)) {
   absl::StatusOr<SubscribeOptions> options = SubscribeOptionsFromProto(request);
   if (!options.ok()) {
     Finish(ToGrpcStatus(options.status()));
@@ -18,6 +20,12 @@ SubscribeReactor::SubscribeReactor(StreamHub* hub,
   subscriber_ = std::make_shared<Subscriber>(*std::move(options), this);
   if (absl::Status status = hub->Subscribe(subscriber_); !status.ok()) {
     subscriber_->End(status);
+  }
+  if (auth_ != nullptr) {
+    auth_->Track(Role::kSubscribe, request.stream(),
+                 [subscriber = subscriber_](const absl::Status& status) {
+                   subscriber->Abort(status);
+                 });
   }
 }
 

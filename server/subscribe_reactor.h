@@ -1,7 +1,8 @@
 // SubscribeReactor: the state of one Subscribe call: the Subscriber the hub
 // fans packets into, and the one response being written. It is the
 // Subscriber's sink (server/subscriber.h): writes start from the publisher's
-// thread or from OnWriteDone, at most one at a time.
+// thread or from OnWriteDone, at most one at a time. With a CallAuth, a
+// reload that withdraws the token's right aborts the subscription.
 //
 // Deletes itself in OnDone().
 #ifndef MOCAST_SERVER_SUBSCRIBE_REACTOR_H_
@@ -13,6 +14,7 @@
 #include "absl/status/status.h"
 #include "grpcpp/grpcpp.h"
 #include "mocast/v1/mocast.grpc.pb.h"
+#include "server/authorizer.h"
 #include "server/delivery.h"
 #include "server/stream_hub.h"
 #include "server/subscriber.h"
@@ -23,8 +25,9 @@ class SubscribeReactor final
     : public grpc::ServerWriteReactor<v1::SubscribeResponse>,
       public SubscriberSink {
  public:
-  // `hub` outlives the call.
-  SubscribeReactor(StreamHub* hub, const v1::SubscribeRequest& request);
+  // `hub` outlives the call; `auth` null: auth is off.
+  SubscribeReactor(StreamHub* hub, const v1::SubscribeRequest& request,
+                   std::unique_ptr<CallAuth> auth = nullptr);
 
   // SubscriberSink.
   size_t WriteMessage(const OutboundMessage& message) override;
@@ -38,6 +41,7 @@ class SubscribeReactor final
   std::shared_ptr<Subscriber> subscriber_;  // null if the request was bad
   DeliveryFormat format_ = DeliveryFormat::kEncoded;
   v1::SubscribeResponse response_;  // the write in flight
+  const std::unique_ptr<CallAuth> auth_;
 };
 
 }  // namespace mocast::server

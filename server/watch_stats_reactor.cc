@@ -9,7 +9,9 @@
 namespace mocast::server {
 
 WatchStatsReactor::WatchStatsReactor(const StreamHub* hub, StatsTicker* ticker,
-                                     const v1::WatchStatsRequest& request) {
+                                     const v1::WatchStatsRequest& request,
+                                     std::unique_ptr<CallAuth> auth)
+    : auth_(std::move(auth)) {
   const double interval_s = request.interval_s();
   if (!(interval_s >= 0) || !std::isfinite(interval_s)) {
     Finish(ToGrpcStatus(absl::InvalidArgumentError(absl::StrCat(
@@ -27,6 +29,12 @@ WatchStatsReactor::WatchStatsReactor(const StreamHub* hub, StatsTicker* ticker,
       interval_s == 0 ? absl::Seconds(1) : absl::Seconds(interval_s), this);
   if (absl::Status status = ticker->Add(watcher_); !status.ok()) {
     watcher_->End(status);
+  }
+  if (auth_ != nullptr) {
+    auth_->Track(Role::kSubscribe, request.stream(),
+                 [watcher = watcher_](const absl::Status& status) {
+                   watcher->End(status);
+                 });
   }
 }
 

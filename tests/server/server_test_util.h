@@ -6,15 +6,24 @@
 #define MOCAST_TESTS_SERVER_SERVER_TEST_UTIL_H_
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <memory>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <utility>
@@ -22,6 +31,7 @@
 
 #include "absl/synchronization/mutex.h"
 #include "grpcpp/grpcpp.h"
+#include "grpcpp/support/client_interceptor.h"
 #include "gtest/gtest.h"
 #include "mocast/v1/mocast.grpc.pb.h"
 #include "motion/bvh.h"
@@ -314,6 +324,200 @@ inline std::string HttpGet(int port, const std::string& path) {
   }
   return response.substr(body + 4);
 }
+
+// ------------------------------------------------ authentication and TLS
+
+// Adds `authorization: <value>` to every call of a channel.
+class AuthorizationInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit AuthorizationInterceptor(std::string value)
+      : value_(std::move(value)) {}
+  void Intercept(
+      grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::
+                PRE_SEND_INITIAL_METADATA)) {
+      methods->GetSendInitialMetadata()->emplace("authorization", value_);
+    }
+    methods->Proceed();
+  }
+
+ private:
+  const std::string value_;
+};
+
+class AuthorizationInterceptorFactory final
+    : public grpc::experimental::ClientInterceptorFactoryInterface {
+ public:
+  explicit AuthorizationInterceptorFactory(std::string value)
+      : value_(std::move(value)) {}
+  grpc::experimental::Interceptor* CreateClientInterceptor(
+      grpc::experimental::ClientRpcInfo* /*info*/) override {
+    return new AuthorizationInterceptor(value_);
+  }
+
+ private:
+  const std::string value_;
+};
+
+// A channel whose calls carry `authorization: Bearer TOKEN` (none for an
+// empty token).
+inline std::shared_ptr<grpc::Channel> TokenChannel(
+    const std::string& address, const std::string& token,
+    std::shared_ptr<grpc::ChannelCredentials> credentials =
+        grpc::InsecureChannelCredentials()) {
+  std::vector<
+      std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>>
+      interceptors;
+  if (!token.empty()) {
+    interceptors.push_back(
+        std::make_unique<AuthorizationInterceptorFactory>("Bearer " + token));
+  }
+  return grpc::experimental::CreateCustomChannelWithInterceptors(
+      address, std::move(credentials), grpc::ChannelArguments(),
+      std::move(interceptors));
+}
+
+inline std::unique_ptr<v1::MotionService::Stub> NewTokenStub(
+    const std::string& address, const std::string& token) {
+  return v1::MotionService::NewStub(TokenChannel(address, token));
+}
+
+// An empty directory under the system's temporary directory, named after
+// `name`, the running test and the process; removed by the destructor.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& name) {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = std::filesystem::temp_directory_path() /
+            ("mocast_" + name + "_" + info->name() + "_" +
+             std::to_string(::getpid()));
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~ScratchDir() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+
+  std::string File(const std::string& name) const {
+    return (path_ / name).string();
+  }
+  // Writes `text` to File(name) and returns its path.
+  std::string Write(const std::string& name, const std::string& text) const {
+    std::ofstream(File(name), std::ios::binary | std::ios::trunc) << text;
+    return File(name);
+  }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline std::string ReadWholeFile(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+// The built mocastd as a child process, its stdout and stderr in files of
+// `dir`; killed by the destructor if still running.
+class MocastdProcess {
+ public:
+  static std::string Binary() {
+    return std::string(MOCAST_BINARY_DIR) + "/server/mocastd";
+  }
+
+  MocastdProcess(const ScratchDir& dir, std::vector<std::string> args)
+      : out_(dir.File("mocastd.out")), err_(dir.File("mocastd.err")) {
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const std::string binary = Binary();
+    args.insert(args.begin(), binary);
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid_, binary.c_str(), &actions, nullptr, argv.data(),
+                    ::environ) != 0) {
+      pid_ = -1;
+    }
+    posix_spawn_file_actions_destroy(&actions);
+  }
+
+  ~MocastdProcess() {
+    if (pid_ > 0 && !exited_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+
+  MocastdProcess(const MocastdProcess&) = delete;
+  MocastdProcess& operator=(const MocastdProcess&) = delete;
+
+  // Waits (at most 30 s) for "mocastd listening on ADDRESS"; the address,
+  // or empty if it exits or does not print it.
+  std::string WaitForAddress() {
+    const std::regex listening("mocastd listening on (\\S+)");
+    for (int i = 0; i < 1500; ++i) {
+      std::smatch match;
+      const std::string out = stdout_text();
+      if (std::regex_search(out, match, listening)) return match[1];
+      if (exited_ || waitpid(pid_, &status_, WNOHANG) == pid_) {
+        exited_ = true;
+        return "";
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return "";
+  }
+
+  // Waits (at most 30 s) until the text of `stream` (stdout or stderr)
+  // contains `text` `count` times; false if it does not.
+  bool WaitForText(bool on_stderr, const std::string& text, int count = 1) {
+    for (int i = 0; i < 1500; ++i) {
+      const std::string all = on_stderr ? stderr_text() : stdout_text();
+      int found = 0;
+      for (size_t at = all.find(text); at != std::string::npos;
+           at = all.find(text, at + 1)) {
+        ++found;
+      }
+      if (found >= count) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+
+  void Signal(int signal_number) { kill(pid_, signal_number); }
+
+  // Waits (at most 30 s) for the exit; its code, or -1 if it did not exit
+  // normally in time.
+  int Wait() {
+    for (int i = 0; i < 3000 && !exited_; ++i) {
+      if (waitpid(pid_, &status_, WNOHANG) == pid_) {
+        exited_ = true;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return exited_ && WIFEXITED(status_) ? WEXITSTATUS(status_) : -1;
+  }
+
+  std::string stdout_text() const { return ReadWholeFile(out_); }
+  std::string stderr_text() const { return ReadWholeFile(err_); }
+
+ private:
+  const std::string out_;
+  const std::string err_;
+  pid_t pid_ = -1;
+  int status_ = 0;
+  bool exited_ = false;
+};
 
 }  // namespace mocast::server::testing
 
