@@ -4,7 +4,7 @@ add_library(mocast_client ${MOCAST_CLIENT_SOURCES})
 target_include_directories(mocast_client PUBLIC ${MOCAST_SOURCE_ROOT})
 target_link_libraries(mocast_client PUBLIC
   mocast_motion mocast_metrics mocast_codec mocast_proto gRPC::grpc++
-  CLI11::CLI11 nlohmann_json::nlohmann_json)
+  CLI11::CLI11 nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 add_executable(mocast main.cc)
 target_link_libraries(mocast PRIVATE mocast_client)

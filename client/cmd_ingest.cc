@@ -23,6 +23,7 @@ namespace {
 
 struct IngestArgs {
   std::string server;
+  ChannelSecurity security;
   std::string file;
   std::string synthetic;
   uint64_t seed = 1;
@@ -71,7 +72,7 @@ absl::Status RunIngestCommand(IngestArgs& args) {
     source = std::make_unique<ClipSource>(std::move(clip), args.loop);
   }
   ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel,
-                   ConnectToServer(args.server));
+                   ConnectToServer(args.server, args.security));
   std::unique_ptr<v1::MotionService::Stub> stub =
       v1::MotionService::NewStub(channel);
 
@@ -125,6 +126,7 @@ void AddIngestCommand(CLI::App& app) {
       "cleanly.");
   static IngestArgs args;
   AddServerOption(cmd, &args.server);
+  AddSecurityOptions(cmd, &args.security);
   cmd->add_option("--stream", args.options.stream,
                   "Name of the stream (1 to 128 printable ASCII characters)")
       ->required();

@@ -25,6 +25,7 @@ namespace {
 
 struct MonitorArgs {
   std::string server;
+  ChannelSecurity security;
   std::string stream;
   bool once = false;
   bool per_group = false;
@@ -122,7 +123,7 @@ absl::Status RunMonitor(const MonitorArgs& args) {
         absl::StrCat("--seconds must be positive, got ", *args.seconds));
   }
   ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel,
-                   ConnectToServer(args.server));
+                   ConnectToServer(args.server, args.security));
   std::unique_ptr<v1::MotionService::Stub> stub =
       v1::MotionService::NewStub(channel);
   return args.once ? RunOnce(*stub, args) : RunLive(*stub, args);
@@ -140,6 +141,7 @@ void AddMonitorCommand(CLI::App& app) {
       "appends tables otherwise. Ends on SIGINT or after --seconds.");
   static MonitorArgs args;
   AddServerOption(cmd, &args.server);
+  AddSecurityOptions(cmd, &args.security);
   cmd->add_flag("--once", args.once,
                 "Print one table (from ListStreams, or GetStreamStats with "
                 "--stream) and exit");

@@ -29,6 +29,7 @@ namespace {
 
 struct PlayArgs {
   std::string server;
+  ChannelSecurity security;
   std::string stream;
   double rate_bps = 0;
   std::string groups;
@@ -88,7 +89,7 @@ std::string FormatLatencySummary(const char* label,
 absl::Status RunPlay(const PlayArgs& args) {
   ASSIGN_OR_RETURN(v1::SubscribeRequest request, BuildRequest(args));
   ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel,
-                   ConnectToServer(args.server));
+                   ConnectToServer(args.server, args.security));
   std::unique_ptr<v1::MotionService::Stub> stub =
       v1::MotionService::NewStub(channel);
   InstallStopSignalHandlers();
@@ -239,6 +240,7 @@ void AddPlayCommand(CLI::App& app) {
       "received as BVH (lost frames hold the previous one).");
   static PlayArgs args;
   AddServerOption(cmd, &args.server);
+  AddSecurityOptions(cmd, &args.security);
   cmd->add_option("--stream", args.stream, "Name of the stream")->required();
   cmd->add_option("--rate", args.rate_bps,
                   "Target bit rate, bit/s: joins the highest tier at most "

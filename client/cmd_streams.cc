@@ -15,9 +15,10 @@
 namespace mocast::client {
 namespace {
 
-absl::Status RunStreams(const std::string& server) {
+absl::Status RunStreams(const std::string& server,
+                        const ChannelSecurity& security) {
   ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel,
-                   ConnectToServer(server));
+                   ConnectToServer(server, security));
   std::unique_ptr<v1::MotionService::Stub> stub =
       v1::MotionService::NewStub(channel);
   grpc::ClientContext context;
@@ -39,9 +40,11 @@ void AddStreamsCommand(CLI::App& app) {
       "List the live streams of mocastd: name, frames ingested, "
       "subscribers and the target rates of its tiers.");
   static std::string server;
+  static ChannelSecurity security;
   AddServerOption(cmd, &server);
+  AddSecurityOptions(cmd, &security);
   cmd->callback([] {
-    if (absl::Status status = RunStreams(server); !status.ok()) {
+    if (absl::Status status = RunStreams(server, security); !status.ok()) {
       std::fprintf(stderr, "mocast streams: %s\n", status.ToString().c_str());
       CommandResult() = 1;
     }

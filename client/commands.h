@@ -23,6 +23,7 @@ void AddIngestCommand(CLI::App& app);
 void AddPlayCommand(CLI::App& app);
 void AddMonitorCommand(CLI::App& app);
 void AddStreamsCommand(CLI::App& app);
+void AddTokenCommand(CLI::App& app);
 
 }  // namespace mocast::client
 

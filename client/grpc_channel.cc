@@ -3,9 +3,16 @@
 #include <atomic>
 #include <csignal>
 #include <ctime>
+#include <fstream>
 #include <mutex>
+#include <sstream>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "grpcpp/create_channel.h"
+#include "grpcpp/support/client_interceptor.h"
+#include "motion/status_macros.h"
 
 namespace mocast::client {
 namespace {
@@ -35,7 +42,92 @@ void HandleStopSignal(int signal_number) {
   std::raise(signal_number);
 }
 
+// Adds `authorization: Bearer TOKEN` to the initial metadata of every call.
+// An interceptor rather than call credentials: gRPC sends those only over
+// TLS, and a token may also be used on loopback without it.
+class BearerTokenInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit BearerTokenInterceptor(const std::string* header)
+      : header_(header) {}
+
+  void Intercept(
+      grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::
+                PRE_SEND_INITIAL_METADATA)) {
+      methods->GetSendInitialMetadata()->emplace("authorization", *header_);
+    }
+    methods->Proceed();
+  }
+
+ private:
+  const std::string* const header_;  // the factory's
+};
+
+class BearerTokenInterceptorFactory final
+    : public grpc::experimental::ClientInterceptorFactoryInterface {
+ public:
+  explicit BearerTokenInterceptorFactory(const std::string& token)
+      : header_(absl::StrCat("Bearer ", token)) {}
+
+  grpc::experimental::Interceptor* CreateClientInterceptor(
+      grpc::experimental::ClientRpcInfo* /*info*/) override {
+    return new BearerTokenInterceptor(&header_);
+  }
+
+ private:
+  const std::string header_;
+};
+
+absl::StatusOr<std::string> ReadPem(const std::string& path,
+                                    absl::string_view flag) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) {
+    return absl::NotFoundError(absl::StrCat(flag, ": cannot read ", path));
+  }
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> Credentials(
+    const ChannelSecurity& security) {
+  if (!security.tls()) return grpc::InsecureChannelCredentials();
+  if (security.tls_cert_file.empty() != security.tls_key_file.empty()) {
+    return absl::InvalidArgumentError(
+        "--tls-cert and --tls-key go together: give both or neither");
+  }
+  grpc::SslCredentialsOptions options;
+  if (!security.tls_ca_file.empty()) {
+    ASSIGN_OR_RETURN(options.pem_root_certs,
+                     ReadPem(security.tls_ca_file, "--tls-ca"));
+  }
+  if (!security.tls_cert_file.empty()) {
+    ASSIGN_OR_RETURN(options.pem_cert_chain,
+                     ReadPem(security.tls_cert_file, "--tls-cert"));
+    ASSIGN_OR_RETURN(options.pem_private_key,
+                     ReadPem(security.tls_key_file, "--tls-key"));
+  }
+  return grpc::SslCredentials(options);
+}
+
 }  // namespace
+
+void AddSecurityOptions(CLI::App* cmd, ChannelSecurity* security) {
+  cmd->add_option("--token", security->token,
+                  "Token for a mocastd started with --auth-tokens (see "
+                  "`mocast token new`); prefer the environment variable, "
+                  "which other users cannot see in the process list")
+      ->envname("MOCAST_TOKEN");
+  cmd->add_option("--tls-ca", security->tls_ca_file,
+                  "PEM CA certificate that signed the server's: connect "
+                  "with TLS (mocastd --tls-cert)");
+  cmd->add_option("--tls-cert", security->tls_cert_file,
+                  "PEM client certificate, for mocastd --tls-client-ca "
+                  "(mutual TLS; with --tls-key)");
+  cmd->add_option("--tls-key", security->tls_key_file,
+                  "PEM private key of --tls-cert");
+}
 
 void AddServerOption(CLI::App* cmd, std::string* address) {
   *address = kDefaultServerAddress;
@@ -46,16 +138,34 @@ void AddServerOption(CLI::App* cmd, std::string* address) {
 }
 
 absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(
-    const std::string& address, std::chrono::milliseconds timeout) {
+    const std::string& address, const ChannelSecurity& security,
+    std::chrono::milliseconds timeout) {
   if (address.empty()) {
     return absl::InvalidArgumentError("--server must not be empty");
   }
+  for (char c : security.token) {
+    if (c < 0x21 || c > 0x7e) {
+      return absl::InvalidArgumentError(
+          "--token (or MOCAST_TOKEN) has a space or a character that is not "
+          "printable ASCII");
+    }
+  }
+  ASSIGN_OR_RETURN(std::shared_ptr<grpc::ChannelCredentials> credentials,
+                   Credentials(security));
   grpc::ChannelArguments args;
   // Stats and frame batches are small, but a decoded frame of a large
   // skeleton is 16 KiB; leave room for big batches.
   args.SetMaxReceiveMessageSize(64 << 20);
-  std::shared_ptr<grpc::Channel> channel = grpc::CreateCustomChannel(
-      address, grpc::InsecureChannelCredentials(), args);
+  std::vector<
+      std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>>
+      interceptors;
+  if (!security.token.empty()) {
+    interceptors.push_back(
+        std::make_unique<BearerTokenInterceptorFactory>(security.token));
+  }
+  std::shared_ptr<grpc::Channel> channel =
+      grpc::experimental::CreateCustomChannelWithInterceptors(
+          address, credentials, args, std::move(interceptors));
   // Fails at the first failed attempt (a refused connection) rather than
   // retrying until the deadline: a command wants a quick, clear error.
   const auto deadline = DeadlineAfter(timeout);
@@ -63,9 +173,13 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(
   while (state != GRPC_CHANNEL_READY) {
     if (state == GRPC_CHANNEL_TRANSIENT_FAILURE ||
         state == GRPC_CHANNEL_SHUTDOWN) {
-      return absl::UnavailableError(
-          absl::StrCat("cannot connect to mocastd at ", address,
-                       " (connection failed; is it running? see --server)"));
+      return absl::UnavailableError(absl::StrCat(
+          "cannot connect to mocastd at ", address,
+          security.tls() ? " (connection or TLS handshake failed; is it "
+                           "running with TLS, and does --tls-ca sign its "
+                           "certificate? see --server)"
+                         : " (connection failed; is it running, without "
+                           "TLS? see --server, --tls-ca)"));
     }
     if (!channel->WaitForStateChange(state, deadline)) {
       return absl::UnavailableError(absl::StrCat(

@@ -1,5 +1,6 @@
 // Plumbing shared by the streaming commands of `mocast` (ingest, play,
-// monitor, streams): the --server option, the gRPC channel to mocastd, the
+// monitor, streams): the --server option, the token and TLS options
+// (ChannelSecurity), the gRPC channel to mocastd, the
 // conversion of a gRPC status into an absl::Status that names the call, the
 // wall clock, and a process-wide stop flag raised by SIGINT and SIGTERM.
 //
@@ -34,11 +35,35 @@ inline constexpr std::chrono::seconds kUnaryCallTimeout{10};
 // Adds `--server ADDR` (host:port, default kDefaultServerAddress) to `cmd`.
 void AddServerOption(CLI::App* cmd, std::string* address);
 
-// An insecure channel to `address`, connected. UNAVAILABLE naming the
-// address when it does not connect within `timeout`; InvalidArgument for an
-// empty address.
+// What a command shows mocastd: a token (mocastd --auth-tokens) and TLS.
+struct ChannelSecurity {
+  // Sent as `authorization: Bearer TOKEN` on every call; empty: none. Never
+  // printed, not even in an error.
+  std::string token;
+  // PEM files; any of them turns TLS on. ca: the CA of the server's
+  // certificate (empty: the system's roots); cert and key: the client's
+  // certificate for mutual TLS (mocastd --tls-client-ca).
+  std::string tls_ca_file;
+  std::string tls_cert_file;
+  std::string tls_key_file;
+
+  bool tls() const {
+    return !tls_ca_file.empty() || !tls_cert_file.empty() ||
+           !tls_key_file.empty();
+  }
+};
+
+// Adds --token (or the environment variable MOCAST_TOKEN), --tls-ca,
+// --tls-cert and --tls-key to `cmd`.
+void AddSecurityOptions(CLI::App* cmd, ChannelSecurity* security);
+
+// A channel to `address`, connected: plaintext or TLS, with the token on
+// every call. UNAVAILABLE naming the address when it does not connect (or
+// the TLS handshake fails) within `timeout`; InvalidArgument for an empty
+// address, a token that is not printable ASCII, or half a client key pair;
+// NotFound for a PEM file that cannot be read.
 absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(
-    const std::string& address,
+    const std::string& address, const ChannelSecurity& security = {},
     std::chrono::milliseconds timeout = kConnectTimeout);
 
 // The absl::Status with the same code as `status` (the canonical codes of

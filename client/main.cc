@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   mocast::client::AddPlayCommand(app);
   mocast::client::AddMonitorCommand(app);
   mocast::client::AddStreamsCommand(app);
+  mocast::client::AddTokenCommand(app);
   CLI11_PARSE(app, argc, argv);
   return mocast::client::CommandResult();
 }
