@@ -25,6 +25,8 @@ void AddMonitorCommand(CLI::App& app);
 void AddStreamsCommand(CLI::App& app);
 void AddHealthCommand(CLI::App& app);
 
+void AddTokenCommand(CLI::App& app);
+
 }  // namespace mocast::client
 
 #endif  // MOCAST_CLIENT_COMMANDS_H_

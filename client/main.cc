@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
   mocast::client::AddMonitorCommand(app);
   mocast::client::AddStreamsCommand(app);
   mocast::client::AddHealthCommand(app);
+
+  mocast::client::AddTokenCommand(app);
   CLI11_PARSE(app, argc, argv);
   return mocast::client::CommandResult();
 }

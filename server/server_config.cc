@@ -67,6 +67,10 @@ absl::Status ValidateServerConfig(const ServerConfig& config) {
     return absl::InvalidArgumentError(
         "--quality-window must be a positive number of seconds");
   }
+  if (absl::Status auth = ValidateAuthConfig(config.auth, config.listen);
+      !auth.ok()) {
+    return auth;
+  }
   return absl::OkStatus();
 }
 
@@ -134,6 +138,8 @@ void AddServerFlags(CLI::App* app, ServerConfig* config) {
       "WebSocket at /ws), HOST:PORT, :PORT or PORT (the last two on "
       "127.0.0.1; port 0: any free port; the URL is printed). Off unless "
       "given");
+
+  AddAuthFlags(app, &config->auth);
 }
 
 }  // namespace mocast::server

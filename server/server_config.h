@@ -10,6 +10,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "server/auth_config.h"
 #include "server/stream_hub.h"
 
 namespace mocast::server {
@@ -23,6 +24,9 @@ struct ServerConfig {
   // Web viewer address (server/web/web_endpoint.h), "HOST:PORT" as
   // web::NormalizeListenAddress gives it; empty: none.
   std::string web_listen;
+
+  // Tokens, TLS (server/auth_config.h).
+  AuthConfig auth;
 };
 
 // Parses "1000,4000,16000" (bit/s). InvalidArgument for an empty list or an
