@@ -2,7 +2,10 @@
 # packet and file formats. Every .cc in this folder belongs to the library.
 file(GLOB mocast_codec_sources CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+list(REMOVE_ITEM mocast_codec_sources ${CMAKE_CURRENT_SOURCE_DIR}/c_api.cc)
 add_library(mocast_codec ${mocast_codec_sources})
+# Linked into the shared libmocast_decoder below.
+set_target_properties(mocast_codec PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(mocast_codec PUBLIC ${MOCAST_SOURCE_ROOT})
 target_link_libraries(mocast_codec PUBLIC
   mocast_motion absl::status absl::statusor absl::strings absl::span
@@ -37,3 +40,40 @@ target_compile_options(mocast_codec PRIVATE -ffp-contract=off)
 if(NOT MOCAST_SANITIZE AND NOT MOCAST_FUZZ)
   target_compile_options(mocast_codec PRIVATE $<$<CONFIG:RelWithDebInfo>:-O3>)
 endif()
+
+# libmocast_decoder: the C API of the decoder (c_api.h) as a shared library
+# with the codec linked in; only the mocast_* C symbols are exported (the
+# version script), so that it can sit beside another copy of Abseil.
+add_library(mocast_decoder SHARED c_api.cc)
+target_link_libraries(mocast_decoder PRIVATE mocast_codec)
+# Users include <mocast/c_api.h>, in the build tree as when installed.
+configure_file(c_api.h ${CMAKE_CURRENT_BINARY_DIR}/include/mocast/c_api.h
+  COPYONLY)
+target_include_directories(mocast_decoder PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_definitions(mocast_decoder PRIVATE MOCAST_DECODER_BUILD
+  MOCAST_DECODER_VERSION="${PROJECT_VERSION}")
+set_target_properties(mocast_decoder PROPERTIES
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/c_api.map)
+target_link_options(mocast_decoder PRIVATE
+  -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/c_api.map
+  -Wl,--exclude-libs,ALL)
+if(NOT MOCAST_SANITIZE AND NOT MOCAST_FUZZ)
+  target_link_options(mocast_decoder PRIVATE -Wl,--no-undefined)
+endif()
+
+include(GNUInstallDirs)
+# The .pc finds the prefix from its own place, so that an install with
+# `cmake --install --prefix DIR` works wherever DIR is.
+file(RELATIVE_PATH MOCAST_PC_PREFIX_FROM_PCDIR
+  /prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig /prefix)
+configure_file(c_api.pc.in ${CMAKE_CURRENT_BINARY_DIR}/mocast_decoder.pc @ONLY)
+install(TARGETS mocast_decoder
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT mocast_decoder)
+install(FILES c_api.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mocast
+  COMPONENT mocast_decoder)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/mocast_decoder.pc
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT mocast_decoder)

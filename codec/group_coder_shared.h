@@ -83,7 +83,14 @@ struct ChannelHistory {
   double Predict(bool rotation) const;
   // Records a reconstruction and updates the predictor costs.
   void Commit(double recon, bool rotation);
-  void Reset() { *this = ChannelHistory(); }
+  // Back to the state of a new history, keeping previous_block's storage
+  // (so that decoding allocates nothing at an intra block).
+  void Reset() {
+    std::vector<uint32_t> block = std::move(previous_block);
+    *this = ChannelHistory();
+    block.clear();
+    previous_block = std::move(block);
+  }
 };
 
 // Low-delay mode: the three rotation channels of a joint are quantized as

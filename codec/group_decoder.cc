@@ -208,9 +208,16 @@ absl::Status GroupDecoder::DecodeBlock(absl::Span<const uint8_t> payload,
     synchronized_ = true;
   }
   const int m = BlockInteriorFrames(frames, intra);
-  std::vector<int64_t> anchors(n, 0), keys(n, 0);
-  std::vector<int32_t> lasts(n, 0);
-  std::vector<int64_t> coefficients(static_cast<size_t>(n) * m, 0);
+  // Member scratch, so that decoding a block allocates nothing once the
+  // first one has sized it.
+  std::vector<int64_t>& anchors = block_anchors_;
+  std::vector<int64_t>& keys = block_keys_;
+  std::vector<int32_t>& lasts = block_lasts_;
+  std::vector<int64_t>& coefficients = block_coefficients_;
+  anchors.assign(n, 0);
+  keys.assign(n, 0);
+  lasts.assign(n, 0);
+  coefficients.assign(static_cast<size_t>(n) * m, 0);
   if (!payload.empty()) {
     RangeDecoder dec(payload);
     if (absl::Status s = DecodeStep(dec, models_, intra, &coded_step_);

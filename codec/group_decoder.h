@@ -67,6 +67,10 @@ class GroupDecoder {
   // per joint of layout_.joints its covariance (JointBasis).
   std::vector<double> residuals_;
   std::vector<JointBasis> joints_;
+  // Block mode: per channel its anchor, key and coefficient count, and the
+  // coefficients (DecodeBlock's scratch).
+  std::vector<int64_t> block_anchors_, block_keys_, block_coefficients_;
+  std::vector<int32_t> block_lasts_;
 };
 
 }  // namespace mocast::codec

@@ -93,10 +93,14 @@ absl::StatusOr<PacketView> ParsePacket(absl::Span<const uint8_t> bytes) {
   }
   const int last = 7 - std::countl_zero(present);
   std::array<uint64_t, motion::kNumJointGroups> sizes{};
-  std::vector<int> sized;
+  // The groups with a coded length, on the stack: parsing allocates
+  // nothing (decoding a packet must not, codec/c_api.h).
+  std::array<int, motion::kNumJointGroups> sized_groups;
+  size_t num_sized = 0;
   for (int g = 0; g < motion::kNumJointGroups; ++g) {
-    if ((present >> g & 1) && g != last) sized.push_back(g);
+    if ((present >> g & 1) && g != last) sized_groups[num_sized++] = g;
   }
+  const absl::Span<const int> sized(sized_groups.data(), num_sized);
   for (size_t i = 0; i < sized.size(); i += 2) {
     ASSIGN_OR_RETURN(uint8_t pair, in.ReadFixed8());
     sizes[sized[i]] = pair >> 4;

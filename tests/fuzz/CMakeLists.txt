@@ -15,3 +15,13 @@ foreach(target fuzz_container fuzz_entropy fuzz_stream)
     -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+
+# The decoder's C API on packet input (seed with the golden files' packets
+# or nothing: the decoders start from the golden files' headers).
+add_executable(fuzz_c_api fuzz_c_api.cc)
+target_link_libraries(fuzz_c_api PRIVATE mocast_codec mocast_decoder)
+target_compile_definitions(fuzz_c_api PRIVATE
+  MOCAST_TEST_DATA_DIR="${MOCAST_TEST_DATA_DIR}")
+target_compile_options(fuzz_c_api PRIVATE
+  -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
+target_link_options(fuzz_c_api PRIVATE -fsanitize=fuzzer,address,undefined)
