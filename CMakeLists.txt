@@ -49,6 +49,7 @@ add_subdirectory(metrics)
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(bench)
+add_subdirectory(examples)
 
 enable_testing()
 add_subdirectory(tests)
