@@ -13,8 +13,9 @@
  *
  * Contract: no function throws or aborts on any input; errors are a
  * mocast_status with a message (mocast_last_error). Decoding allocates no
- * memory once the decoder exists, except on errors and for a block shorter
- * than the stream's block length. A decoder is not thread-safe: use one per
+ * memory once the decoder has decoded its first intra and inter packets,
+ * except on errors and for a block shorter than the stream's block length
+ * (a stream's last one). A decoder is not thread-safe: use one per
  * thread, or lock. Different decoders are independent. Strings returned
  * live as long as the decoder (mocast_last_error: until its next call).
  */
