@@ -109,7 +109,12 @@ mocast_status Decode(mocast_decoder* d, const uint8_t* packet,
     // buffer leaves the decoder's state as it was.
     absl::StatusOr<mocast::codec::PacketView> view =
         mocast::codec::ParsePacket(bytes);
-    if (view.ok()) {
+    // A frame count the stream cannot have is left to Decode (DataLoss).
+    const bool valid_count =
+        view.ok() && (view->short_block_frames == 0 ||
+                      (header.mode == mocast::codec::CodecMode::kBlock &&
+                       view->short_block_frames <= header.block_frames));
+    if (valid_count) {
       const int count = view->short_block_frames > 0 ? view->short_block_frames
                                                      : header.block_frames;
       const size_t needed = static_cast<size_t>(count) *

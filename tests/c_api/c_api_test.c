@@ -191,6 +191,15 @@ static void test_golden(const char* dir, const char* name, int want_mode,
     mocast_decoder_destroy(d2);
   }
   CHECK(mocast_decoder_synchronized(d) == 1);
+  {
+    /* A short block of 2 frames: corrupt in a stream of 1-frame packets,
+     * not a too-small buffer (found by fuzz_c_api). */
+    const uint8_t short_block[] = {0x00, 0x02, 0x02};
+    int m = 0;
+    mocast_status s = mocast_decoder_decode(d, short_block, sizeof short_block,
+                                            f_frames, capacity, &m);
+    if (want_mode != 1) CHECK_STATUS(s, MOCAST_DATA_LOSS);
+  }
   if (total != want_frames) {
     fprintf(stderr, "%s: %ld frames decoded, want %ld\n", name, total,
             want_frames);
@@ -326,6 +335,14 @@ static void test_bad_input(const char* dir) {
   CHECK_STATUS(mocast_decoder_decode(d, file.packets[1], file.packet_sizes[1],
                                      frames, capacity, &n),
                MOCAST_NEED_INTRA);
+  /* A frame count above the block length: corrupt, not a small buffer
+   * (found by fuzz_c_api). */
+  {
+    const uint8_t long_block[] = {0x00, 0x03, 0xFF, 0x01};
+    CHECK_STATUS(mocast_decoder_decode(d, long_block, sizeof long_block, frames,
+                                       capacity, &n),
+                 MOCAST_DATA_LOSS);
+  }
   /* Every truncation of the intra packet: an error code or frames, never a
    * crash. */
   for (i = 0; i < (int)file.packet_sizes[0]; ++i) {
