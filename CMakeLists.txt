@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(mocast VERSION 0.1.0 LANGUAGES CXX)
+project(mocast VERSION 0.1.0 LANGUAGES CXX C)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -49,6 +49,7 @@ add_subdirectory(metrics)
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(bench)
+add_subdirectory(examples)
 
 enable_testing()
 add_subdirectory(tests)
