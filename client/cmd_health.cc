@@ -86,11 +86,11 @@ absl::StatusOr<uint64_t> DecodeResponse(const grpc::ByteBuffer& buffer) {
 }
 
 absl::Status RunHealth(const std::string& server, const std::string& service,
-                       double timeout_s) {
+                       const ChannelSecurity& security, double timeout_s) {
   const auto timeout =
       std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
   ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel,
-                   ConnectToServer(server, timeout));
+                   ConnectToServer(server, security, timeout));
   grpc::GenericStub stub(channel);
   grpc::ClientContext context;
   context.set_deadline(DeadlineAfter(timeout));
@@ -128,7 +128,11 @@ void AddHealthCommand(CLI::App& app) {
   static std::string server;
   static std::string service;
   static double timeout_s = 5;
+  static ChannelSecurity security;
   AddServerOption(cmd, &server);
+  // Health is open without a token; TLS flags reach a server that serves
+  // TLS only.
+  AddSecurityOptions(cmd, &security);
   cmd->add_option("--service", service,
                   "Service to ask about (empty: the server as a whole, the "
                   "one name mocastd's health service knows)");
@@ -146,7 +150,7 @@ void AddHealthCommand(CLI::App& app) {
           },
           "SECONDS"));
   cmd->callback([] {
-    if (absl::Status status = RunHealth(server, service, timeout_s);
+    if (absl::Status status = RunHealth(server, service, security, timeout_s);
         !status.ok()) {
       std::fprintf(stderr, "mocast health: %s\n", status.ToString().c_str());
       CommandResult() = 1;

@@ -44,6 +44,23 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
   if (!config.web_listen.empty()) {
     web::WebOptions web_options;
     web_options.listen = config.web_listen;
+    if (Authorizer* authorizer = server->authorizer_.get()) {
+      // The viewer obeys the same tokens: a request's "token" field needs
+      // subscribe on its stream; a list shows the streams it may subscribe
+      // to (probes of those are not counted as refusals).
+      web_options.authorize =
+          [authorizer](const web::WebRequest& request) -> absl::Status {
+        const std::string bearer = absl::StrCat("Bearer ", request.token);
+        ASSIGN_OR_RETURN(Identity identity, authorizer->Authenticate({bearer}));
+        if (request.listing) {
+          return identity.May(Role::kSubscribe, request.stream)
+                     ? absl::OkStatus()
+                     : absl::PermissionDeniedError("not listed");
+        }
+        if (request.op == web::WebOp::kList) return absl::OkStatus();
+        return authorizer->Permit(identity, Role::kSubscribe, request.stream);
+      };
+    }
     ASSIGN_OR_RETURN(
         server->web_,
         web::WebEndpoint::Start(std::move(web_options), server->hub_.get(),

@@ -148,12 +148,32 @@ bool WebSession::HandleRequest(const char* data, size_t size) {
     }
     case WebOp::kList: {
       absl::MutexLock lock(&mu_);
+      list_token_ = request->token;
       list_interval_ = absl::Seconds(request->interval_s);
       next_list_ = absl::Now();
       return true;
     }
   }
   return true;
+}
+
+std::vector<std::shared_ptr<Stream>> WebSession::ListedStreams() {
+  std::vector<std::shared_ptr<Stream>> streams = hub_->Streams();
+  if (authorize_ == nullptr || !*authorize_) return streams;
+  // As ListStreams does: a token sees the streams it may subscribe to.
+  WebRequest probe;
+  probe.op = WebOp::kSubscribe;
+  {
+    absl::MutexLock lock(&mu_);
+    probe.token = list_token_;
+  }
+  probe.listing = true;
+  std::vector<std::shared_ptr<Stream>> listed;
+  for (std::shared_ptr<Stream>& stream : streams) {
+    probe.stream = stream->name();
+    if ((*authorize_)(probe).ok()) listed.push_back(std::move(stream));
+  }
+  return listed;
 }
 
 bool WebSession::Refuse(uint16_t code, const std::string& reason) {
@@ -256,7 +276,7 @@ void WebSession::RunWriter() {
       watcher = watcher_;
     }
     if (list_due) {
-      Send(MG_WEBSOCKET_OPCODE_TEXT, ListJson(hub_->Streams()));
+      Send(MG_WEBSOCKET_OPCODE_TEXT, ListJson(ListedStreams()));
       continue;
     }
     const bool ok = Send(outgoing.opcode, outgoing.payload);

@@ -24,6 +24,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
@@ -88,6 +89,9 @@ class WebSession final : public SubscriberSink, public StatsSink {
   // Answers from the reader: a close frame at once; later writes are
   // dropped. Returns false (for OnFrame).
   bool Refuse(uint16_t code, const std::string& reason);
+  // The hub's streams that the list request's token may subscribe to (all
+  // without an authorize hook).
+  std::vector<std::shared_ptr<Stream>> ListedStreams();
   // Writes one message; false when it is not written (the connection is
   // gone or closed, or the write failed).
   bool Send(int opcode, const std::string& payload);
@@ -116,6 +120,7 @@ class WebSession final : public SubscriberSink, public StatsSink {
   bool closed_ ABSL_GUARDED_BY(mu_) = false;     // OnClosed() has begun
   bool in_flight_ ABSL_GUARDED_BY(mu_) = false;  // the writer is sending
   absl::Duration list_interval_ ABSL_GUARDED_BY(mu_) = absl::ZeroDuration();
+  std::string list_token_ ABSL_GUARDED_BY(mu_);  // the list request's
   absl::Time next_list_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
   std::thread writer_;
 };

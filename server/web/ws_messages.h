@@ -42,6 +42,9 @@ struct WebRequest {
   // The client's credential, for the endpoint's authorize hook; never
   // logged or echoed.
   std::string token;
+  // Set by the session, never parsed: a probe of whether a listed stream is
+  // shown, which the authorize hook answers without counting a refusal.
+  bool listing = false;
 };
 
 // Parses {"v":1,"op":"subscribe","stream":..,"tier_bps":..,"groups":[..],

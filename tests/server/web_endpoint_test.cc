@@ -483,5 +483,71 @@ TEST(WebEndpointTest, AuthorizeHookSeesTheTokenAndClosesWithItsStatus) {
   ticker.Stop();
 }
 
+// With --auth-tokens the viewer obeys the same tokens as the gRPC service:
+// no or an unknown token closes with 4401, a stream not granted with 4403,
+// and a list shows only the streams the token may subscribe to.
+TEST(WebEndpointTest, AuthTokensGovernTheViewerAsTheyDoTheService) {
+  const motion::Clip clip = LoadTestClip();
+  testing::ScratchDir dir("web_auth");
+  ServerConfig config = WebConfig();
+  config.auth.tokens_file =
+      dir.Write("tokens",
+                "publisher-secret-0123456789 publish *\n"
+                "room1-viewer-secret-0123456 subscribe room1/*\n");
+  auto server = testing::StartServer(config);
+  ASSERT_NE(server, nullptr);
+  auto stub =
+      testing::NewTokenStub(server->address(), "publisher-secret-0123456789");
+  Publisher a(stub.get(), testing::Header("room1/a", clip));
+  Publisher b(stub.get(), testing::Header("room2/b", clip));
+  const int port = server->web_port();
+  for (
+      const auto& [request, code] : std::vector<std::pair<std::string, int>>{
+          {R"({"op":"list"})", 4401},
+          {R"({"op":"list","token":"guess-guess-guess-guess"})", 4401},
+          {R"({"op":"subscribe","stream":"room2/b","token":"room1-viewer-secret-0123456"})",
+           4403},
+          {R"({"op":"stats","stream":"room2/b","token":"room1-viewer-secret-0123456"})",
+           4403}}) {
+    WsClient client(port);
+    ASSERT_TRUE(client.connected());
+    ASSERT_TRUE(client.SendText(request));
+    std::optional<WsMessage> close = client.ReadUntilClose(10);
+    ASSERT_TRUE(close.has_value()) << request;
+    EXPECT_EQ(close->close_code(), code) << request;
+  }
+  // The list: room1/a only, once both streams are live.
+  WsClient lister(port);
+  ASSERT_TRUE(lister.connected());
+  ASSERT_TRUE(lister.SendText(
+      R"({"op":"list","interval_s":0.1,"token":"room1-viewer-secret-0123456"})"));
+  bool listed_room1_only = false;
+  for (int i = 0; i < 100 && !listed_room1_only; ++i) {
+    std::optional<WsMessage> message = lister.Read();
+    ASSERT_TRUE(message.has_value());
+    const json list = json::parse(message->payload);
+    ASSERT_EQ(list["type"], "list");
+    for (const json& stream : list["streams"]) {
+      EXPECT_NE(stream["name"], "room2/b");
+    }
+    listed_room1_only =
+        list["streams"].size() == 1 && list["streams"][0]["name"] == "room1/a";
+  }
+  EXPECT_TRUE(listed_room1_only);
+  lister.Close();
+  // A granted stream is served.
+  WsClient viewer(port);
+  ASSERT_TRUE(viewer.connected());
+  ASSERT_TRUE(viewer.SendText(
+      R"({"op":"subscribe","stream":"room1/a","token":"room1-viewer-secret-0123456"})"));
+  std::optional<WsMessage> start = viewer.Read();
+  ASSERT_TRUE(start.has_value());
+  EXPECT_EQ(start->opcode, 1);
+  EXPECT_EQ(json::parse(start->payload)["type"], "start");
+  viewer.Close();
+  EXPECT_TRUE(a.Finish().ok());
+  EXPECT_TRUE(b.Finish().ok());
+}
+
 }  // namespace
 }  // namespace mocast::server
