@@ -8,6 +8,7 @@
 #include "metrics/vector_errors.h"
 #include "motion/kinematics.h"
 #include "motion/status_macros.h"
+#include "motion/still.h"
 
 namespace mocast::metrics {
 
@@ -154,13 +155,24 @@ GroupQuality Finish(const VectorAccumulator& acc, int frames) {
 PooledErrors PoolDofErrors(std::span<const DofErrors> dofs,
                            std::span<const int> indices) {
   PooledErrors out;
+  double still_mse = 0;
+  double still_vmse = 0;
   for (int i : indices) {
     const DofErrors& dof = dofs[i];
-    if (!(dof.range > 0)) continue;
+    if (motion::IsStill(dof.range)) {
+      still_mse += dof.mse;
+      still_vmse += dof.vmse;
+      continue;
+    }
     ++out.dofs;
     out.mse += dof.mse;
     out.vmse += dof.vmse;
     out.sum_sq_range += dof.range * dof.range;
+  }
+  out.still = !indices.empty() && out.dofs == 0;
+  if (out.still) {
+    out.mse = still_mse;
+    out.vmse = still_vmse;
   }
   if (out.dofs > 0) {
     out.pmse = out.mse / out.sum_sq_range;
@@ -252,8 +264,10 @@ absl::StatusOr<ClipQuality> MeasureClipQuality(
   std::array<VectorAccumulator, motion::kNumJointGroups> group_acc;
   VectorAccumulator stream_acc;
   for (int c = 0; c < channels; ++c) {
+    const double range =
+        motion::IsStill(out.dofs[c].range) ? 0.0 : out.dofs[c].range;
     const Term term{c, ValueOr(options.dof_weights, c, 1.0),
-                    ValueOr(options.dof_normalizers, c, out.dofs[c].range)};
+                    ValueOr(options.dof_normalizers, c, range)};
     if (!(term.b > 0)) continue;
     VectorAccumulator& acc =
         group_acc[static_cast<int>(skeleton.channel(c).group)];
@@ -317,6 +331,10 @@ absl::StatusOr<ClipQuality> MeasureClipQuality(
     }
     quality->rotation = PoolDofErrors(out.dofs, rotations);
     quality->translation = PoolDofErrors(out.dofs, translations);
+    quality->still = !indices.empty() &&
+                     std::all_of(indices.begin(), indices.end(), [&](int c) {
+                       return motion::IsStill(out.dofs[c].range);
+                     });
   };
   for (JointGroup g : motion::kAllJointGroups) {
     const int i = static_cast<int>(g);

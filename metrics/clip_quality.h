@@ -5,23 +5,29 @@
 //
 // Pooling ("the VMSE of the total figure is given by the sum of the VMS
 // errors of the DOFs", seed 6.2.2), over the rotation DOFs j of the group
-// (or of the skeleton) whose range R_j is positive:
+// (or of the skeleton) that are not still (R_j >= motion::kStillRange,
+// motion/still.h):
 //   MSE_S  = sum_j MSE_j          VMSE_S  = sum_j VMSE_j
 //   PMSE_S = MSE_S / sum_j R_j^2  VPMSE_S = VMSE_S / sum_j R_j^2
 //   PSNR_S = -10 log10 PMSE_S     VPSNR_S = -10 log10 VPMSE_S
-// Translation DOFs with R_j > 0 are pooled the same way on their own.
+// Translation DOFs that are not still are pooled the same way on their own.
+// A group (or stream) whose DOFs are all still pools none: it has no PSNR or
+// VPSNR, and GroupQuality::still says why; its MSE and VMSE are still
+// reported (the sums over its still DOFs, and per DOF with max |e|), so that
+// a codec that moved a still channel is seen.
 //
 // Vector errors per group i (all DOFs of the group, rotations and
 // translations, whose normaliser b_j is positive; defaults a_j = 1,
-// b_j = R_j): W_i (6-11) is the mean over frames of w_i(n) (6-9), max_m the
-// largest m_i(n) (6-10). The joint position error p_i(n) (6-12) is over the
-// joints of group i with global positions from forward kinematics in
-// skeleton units (defaults a = b = 1); the stream's is over all joints. The
-// configuration error eps_i(n) (6-14) is for the two arm groups: the
-// positions of the group's joints after its first one (the shoulder),
+// b_j = R_j, 0 for a still DOF): W_i (6-11) is the mean over frames of w_i(n)
+// (6-9), max_m the largest m_i(n) (6-10). The joint position error p_i(n)
+// (6-12) is over the joints of group i with global positions from forward
+// kinematics in skeleton units (defaults a = b = 1); the stream's is over all
+// joints. The configuration error eps_i(n) (6-14) is for the two arm groups:
+// the positions of the group's joints after its first one (the shoulder),
 // relative to the shoulder and in the frame of the shoulder's parent (so the
 // shoulder sits at the origin, as the seed assumes, and torso errors do not
-// count), then the group's rotation DOFs with R_j > 0 (b_j = R_j).
+// count), then the group's rotation DOFs with b_j > 0 (b_j = R_j, 0 for a
+// still DOF, by default).
 //
 // Pure functions; thread-safe.
 #ifndef MOCAST_METRICS_CLIP_QUALITY_H_
@@ -60,7 +66,7 @@ struct ClipQualityOptions {
 
 // The PSNR-type pooling of a set of DOFs (see the file comment).
 struct PooledErrors {
-  int dofs = 0;             // DOFs pooled (those with R > 0)
+  int dofs = 0;             // DOFs pooled (those not still)
   double mse = 0;           // sum of MSE_j
   double vmse = 0;          // sum of VMSE_j
   double sum_sq_range = 0;  // sum of R_j^2
@@ -68,9 +74,14 @@ struct PooledErrors {
   std::optional<double> psnr_db;
   std::optional<double> vpmse;
   std::optional<double> vpsnr_db;
+  // Some DOFs were offered and every one was still: nothing pooled, the
+  // PSNR-type values are nullopt because there is no motion to measure, and
+  // mse and vmse sum the still DOFs' (a codec that moved them is seen).
+  bool still = false;
 };
 
-// Pools dofs[i] for each i in `indices` whose range is positive.
+// Pools dofs[i] for each i in `indices` that is not still
+// (motion::IsStill of its range).
 PooledErrors PoolDofErrors(std::span<const DofErrors> dofs,
                            std::span<const int> indices);
 
@@ -84,6 +95,9 @@ struct GroupQuality {
   // mean_n eps_i(n) (6-14): the arm groups only.
   std::optional<double> mean_configuration_error;
   int unnatural_frames = 0;  // frames where any DOF of the group is flagged
+  // The group has channels and every one (rotation and translation) is
+  // still: no PSNR or VPSNR, by the rule rather than for want of channels.
+  bool still = false;
 };
 
 struct ClipQuality {

@@ -89,7 +89,7 @@ std::optional<double> NormalizedMse(double sum_sq_error,
 }
 
 std::optional<double> PeakMse(double mean_square, double range) {
-  if (!(range > 0)) return std::nullopt;
+  if (motion::IsStill(range)) return std::nullopt;
   return mean_square / (range * range);
 }
 

@@ -20,9 +20,10 @@
 // 1 the VMSE is the MSE to rounding. metrics/README.md gives the details.
 //
 // Conventions: a measure that is not defined is std::nullopt (NMSE when
-// sum theta^2 = 0; PMSE, PSNR, VPMSE, VPSNR when R = 0); a ratio of zero
-// gives an SNR of +infinity. The range of a rotation DOF is taken on the
-// values as stored (no unwrapping).
+// sum theta^2 = 0; PMSE, PSNR, VPMSE, VPSNR when the DOF is still, its R
+// below motion::kStillRange, motion/still.h: R is then taken as 0); a ratio
+// of zero gives an SNR of +infinity. The range of a rotation DOF is taken on
+// the values as stored (no unwrapping).
 //
 // Pure functions (signals in, numbers out); thread-safe.
 #ifndef MOCAST_METRICS_ERROR_MEASURES_H_
@@ -36,6 +37,7 @@
 #include "absl/status/statusor.h"
 #include "metrics/vmse_bands.h"
 #include "motion/skeleton.h"
+#include "motion/still.h"
 
 namespace mocast::metrics {
 
@@ -74,7 +76,7 @@ std::optional<double> NormalizedMse(double sum_sq_error,
                                     double sum_sq_original);
 
 // PMSE (6-4) and VPMSE (6-16): mean_square / range^2; nullopt when the
-// range is not positive.
+// range is still (motion::IsStill).
 std::optional<double> PeakMse(double mean_square, double range);
 
 // -10 log10(ratio): NSNR (6-5), PSNR (6-6) and VPSNR (6-17) from NMSE, PMSE
@@ -106,7 +108,7 @@ absl::StatusOr<double> Vmse(std::span<const double> error,
 // Every measure of one DOF.
 struct DofErrors {
   int frames = 0;                  // N
-  double range = 0;                // R
+  double range = 0;                // R as measured, even if still
   double sum_sq_original = 0;      // sum theta(n)^2
   double mse = 0;                  // 6-1
   double rmse = 0;                 // 6-2

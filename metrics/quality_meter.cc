@@ -9,6 +9,7 @@
 #include "metrics/error_measures.h"
 #include "motion/angle.h"
 #include "motion/status_macros.h"
+#include "motion/still.h"
 
 namespace mocast::metrics {
 
@@ -25,19 +26,46 @@ Quality MakeQuality(double mse, double vmse, double range_sq) {
   return Quality{mse, SnrDb(peak(mse)), vmse, SnrDb(peak(vmse))};
 }
 
-// Sums of DOF measures pooled over the DOFs with a range.
+// Sums of DOF measures pooled over the DOFs that are not still. A pool
+// whose DOFs are all still reports the sums of their MSE and VMSE, with no
+// PSNR: an error on a still channel stays visible.
 struct Pool {
   double mse = 0;
   double vmse = 0;
   double range_sq = 0;
+  int pooled = 0;
+  double still_mse = 0;
+  double still_vmse = 0;
 
   void Add(double dof_mse, double dof_vmse, double range) {
-    if (!(range > 0.0)) return;
+    if (motion::IsStill(range)) {
+      still_mse += dof_mse;
+      still_vmse += dof_vmse;
+      return;
+    }
+    ++pooled;
     mse += dof_mse;
     vmse += dof_vmse;
     range_sq += range * range;
   }
-  Quality ToQuality() const { return MakeQuality(mse, vmse, range_sq); }
+  Quality ToQuality() const {
+    if (pooled == 0) return MakeQuality(still_mse, still_vmse, 0.0);
+    return MakeQuality(mse, vmse, range_sq);
+  }
+};
+
+// Whether a set of channels is still: some offered, each one still.
+struct StillTally {
+  int channels = 0;
+  int still = 0;
+
+  void Add(double range) {
+    ++channels;
+    still += motion::IsStill(range) ? 1 : 0;
+  }
+  bool AllStill(int64_t frames) const {
+    return frames > 0 && channels > 0 && still == channels;
+  }
 };
 
 }  // namespace
@@ -174,6 +202,8 @@ QualityReport QualityMeter::Report() const {
   std::array<Pool, motion::kNumJointGroups> group_window;
   std::array<Pool, motion::kNumJointGroups> group_total;
   Pool stream_window, stream_total, translation_window, translation_total;
+  std::array<StillTally, motion::kNumJointGroups> group_still;
+  StillTally stream_still, translation_still;
   const double window_count = static_cast<double>(report.window_frames);
   const double total_count = static_cast<double>(frames_);
   std::vector<double> periodic(n);
@@ -196,8 +226,12 @@ QualityReport QualityMeter::Report() const {
     const double t_vmse = total_count > 0 ? total_vsq / total_count : 0.0;
 
     report.ranges[c] = range;
-    report.dofs[c].window = MakeQuality(w_mse, w_vmse, range * range);
-    report.dofs[c].total = MakeQuality(t_mse, t_vmse, range * range);
+    const double dof_range_sq = motion::IsStill(range) ? 0.0 : range * range;
+    report.dofs[c].window = MakeQuality(w_mse, w_vmse, dof_range_sq);
+    report.dofs[c].total = MakeQuality(t_mse, t_vmse, dof_range_sq);
+    report.dofs[c].still = frames_ > 0 && motion::IsStill(range);
+    group_still[group_[c]].Add(range);
+    stream_still.Add(range);
     if (is_rotation_[c]) {
       group_window[group_[c]].Add(w_mse, w_vmse, range);
       group_total[group_[c]].Add(t_mse, t_vmse, range);
@@ -206,15 +240,19 @@ QualityReport QualityMeter::Report() const {
     } else {
       translation_window.Add(w_mse, w_vmse, range);
       translation_total.Add(t_mse, t_vmse, range);
+      translation_still.Add(range);
     }
   }
   for (int g = 0; g < motion::kNumJointGroups; ++g) {
     report.groups[g].window = group_window[g].ToQuality();
     report.groups[g].total = group_total[g].ToQuality();
+    report.groups[g].still = group_still[g].AllStill(frames_);
   }
-  report.stream = {stream_window.ToQuality(), stream_total.ToQuality()};
+  report.stream = {stream_window.ToQuality(), stream_total.ToQuality(),
+                   stream_still.AllStill(frames_)};
   report.translation = {translation_window.ToQuality(),
-                        translation_total.ToQuality()};
+                        translation_total.ToQuality(),
+                        translation_still.AllStill(frames_)};
   return report;
 }
 

@@ -8,12 +8,18 @@
 // rotations), MSE_j = mean e^2, VMSE_j = mean y^2 with y the band-weighted
 // error of a CausalVmseFilter (metrics/causal_vmse.h), R_j the range
 // (max - min) of the original since the start (used for the window values
-// too), PSNR_j = -10 log10(MSE_j / R_j^2), VPSNR_j likewise. A group or the
+// too), PSNR_j = -10 log10(MSE_j / R_j^2), VPSNR_j likewise. A DOF is still
+// when R_j is below motion::kStillRange (motion/still.h; R_j since the start
+// bounds the range over the window, so the rule holds for both): R_j is then
+// taken as 0 and its PSNR_j and VPSNR_j are std::nullopt. A group or the
 // stream pools the rotation DOFs (the translation values: the translation
-// DOFs) with R_j > 0: MSE = sum MSE_j, VMSE = sum VMSE_j,
+// DOFs) that are not still: MSE = sum MSE_j, VMSE = sum VMSE_j,
 // PSNR = -10 log10(MSE / sum R_j^2), VPSNR = -10 log10(VMSE / sum R_j^2).
-// A PSNR whose range is 0 (or that pools no DOF) is std::nullopt; a zero
-// error gives +infinity.
+// A PSNR that pools no DOF is std::nullopt; a zero error gives +infinity.
+// A DOF, group, stream or translation pool whose channels are all still
+// (the group: rotations and translations) says so in WindowedQuality::still.
+// A pool whose DOFs are all still reports the sums of their MSE and VMSE
+// (and each DOF its own), so that a codec that moved a still channel is seen.
 //
 // Window and since-start VMSE differ in how they treat the ends. The window
 // VMSE is the mean of the causal filter output over the window's frames. The
@@ -64,6 +70,9 @@ struct Quality {
 struct WindowedQuality {
   Quality window;
   Quality total;
+  // At least one frame, channels, and every channel still: the PSNR-type
+  // values are nullopt because nothing moves, not for want of frames.
+  bool still = false;
 };
 
 // A snapshot of a meter.

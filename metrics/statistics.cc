@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "motion/angle.h"
+#include "motion/still.h"
 
 namespace mocast::metrics {
 
@@ -68,7 +69,7 @@ int HardwareBits(const ResolutionParams& params, motion::JointGroup group) {
 }
 
 double ResolutionBits(double range, double noise_sigma, int hardware_bits) {
-  if (!(range > 0)) return 0.0;
+  if (motion::IsStill(range)) return 0.0;
   if (!(noise_sigma > 0)) return hardware_bits;
   const double bits = std::log2(range / noise_sigma);
   return std::clamp(bits, 0.0, static_cast<double>(hardware_bits));

@@ -74,7 +74,8 @@ double NoiseSigma(const ResolutionParams& params, motion::ChannelType type,
 int HardwareBits(const ResolutionParams& params, motion::JointGroup group);
 
 // log2(range / noise_sigma) clamped to [0, hardware_bits]: fractional bits.
-// 0 when range <= 0 (or is NaN); hardware_bits when noise_sigma <= 0.
+// 0 when the range is still (motion::IsStill: below motion::kStillRange, or
+// NaN); hardware_bits when noise_sigma <= 0.
 double ResolutionBits(double range, double noise_sigma, int hardware_bits);
 
 // First differences d(n) = x(n+1) - x(n), N - 1 values (none for N <= 1).

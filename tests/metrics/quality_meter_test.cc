@@ -569,8 +569,9 @@ TEST(QualityMeterTest, ZeroRangeGivesNoPsnr) {
       EXPECT_FALSE(v->vpsnr_db.has_value());
     }
   }
-  // Pools leave out the DOFs without a range.
-  EXPECT_EQ(r.stream.total.mse, 0.0);
+  // A pool of still DOFs only pools nothing and reports their error.
+  EXPECT_TRUE(r.stream.still);
+  EXPECT_NEAR(r.stream.total.mse, 1.0, 1e-12);
 }
 
 TEST(QualityMeterTest, IdenticalFramesGiveInfinity) {
