@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "motion/angle.h"
+#include "motion/still.h"
 
 namespace mocast::codec {
 
@@ -459,6 +460,8 @@ void StreamEncoder::TrackInput(absl::Span<const double> frame) {
     previous_input_.assign(frame.begin(), frame.end());
     if (per_group_) {
       last_moved_.assign(frame.size(), std::numeric_limits<int64_t>::min() / 2);
+      stretch_min_.assign(frame.begin(), frame.end());
+      stretch_max_.assign(frame.begin(), frame.end());
     }
   }
   // A block's packet is still if each of its frames is.
@@ -474,8 +477,19 @@ void StreamEncoder::TrackInput(absl::Span<const double> frame) {
     s = opens_packet ? still : s && still;
   }
   if (per_group_) {
+    // A channel moves when its input since it last moved stops spanning a
+    // still range (motion/still.h): exporters' rounding noise is no motion,
+    // and it costs no bits at any quantizer.
     for (size_t c = 0; c < frame.size(); ++c) {
-      if (frame[c] != previous_input_[c]) last_moved_[c] = frames_in_;
+      const double lo = std::min(stretch_min_[c], frame[c]);
+      const double hi = std::max(stretch_max_[c], frame[c]);
+      if (motion::IsStill(hi - lo)) {
+        stretch_min_[c] = lo;
+        stretch_max_[c] = hi;
+      } else {
+        stretch_min_[c] = stretch_max_[c] = frame[c];
+        last_moved_[c] = frames_in_;
+      }
     }
   }
   std::copy(frame.begin(), frame.end(), previous_input_.begin());

@@ -128,7 +128,10 @@ class StreamEncoder {
   // Notes, per group, whether `frame` equals the input frame before it on
   // every channel of the group (still_, over a block in block mode: see
   // RateController::Update), and with per-group targets tells each group's
-  // controller how many of its channels moved in the last second.
+  // controller how many of its channels moved in the last second (left a
+  // still range, motion/still.h). still_ stays an exact repeat: a packet of
+  // rounding noise is no repeat for the held-still rule, which would hold a
+  // group at its own target coarser than the target pays for.
   void TrackInput(absl::Span<const double> frame);
   // Whether the packet being made is still for the stream's controller:
   // every coded group still.
@@ -179,9 +182,12 @@ class StreamEncoder {
   }();
   int64_t total_bytes_ = 0;
   // The last input frame and, with per-group targets, per channel the last
-  // frame at which it changed (RateController::SetGainChannels).
+  // frame at which it moved (RateController::SetGainChannels) and the
+  // input's min and max since then.
   std::vector<double> previous_input_;
   std::vector<int64_t> last_moved_;
+  std::vector<double> stretch_min_;
+  std::vector<double> stretch_max_;
   // Per group: the packet being made (the frame, or every frame of the
   // block so far) repeats the input before it.
   std::array<bool, motion::kNumJointGroups> still_{};
