@@ -11,6 +11,7 @@
 #include "client/plot.h"
 #include "motion/angle.h"
 #include "motion/status_macros.h"
+#include "motion/still.h"
 
 namespace mocast::client {
 namespace {
@@ -155,7 +156,7 @@ absl::StatusOr<ClipAnalysis> AnalyzeClip(const motion::Clip& clip,
     for (int c : skeleton.group_channels(g)) {
       ++group.dofs;
       group.bits_per_frame += analysis.dofs[c].whole_bits();
-      if (!(analysis.dofs[c].summary.range > 0)) continue;
+      if (motion::IsStill(analysis.dofs[c].summary.range)) continue;
       group.moving.push_back(c);
       (motion::IsRotation(skeleton.channel(c).type) ? rotations : positions)
           .push_back(c);
@@ -172,7 +173,7 @@ absl::StatusOr<ClipAnalysis> AnalyzeClip(const motion::Clip& clip,
   std::vector<std::optional<Psd>> psd(channels);
   for (int c = 0; c < channels; ++c) {
     DofAnalysis& d = analysis.dofs[c];
-    if (d.summary.range > 0) {
+    if (!motion::IsStill(d.summary.range)) {
       const std::vector<double> signal = TemporalSignal(clip, c);
       d.stationarity = metrics::CheckStationarity(
           signal, options.stationarity_segments, options.fit_lags - 1);
@@ -273,6 +274,7 @@ nlohmann::json AnalysisJson(const ClipAnalysis& analysis,
     j["min"] = MeasureJson(d.summary.min);
     j["max"] = MeasureJson(d.summary.max);
     j["range"] = MeasureJson(d.summary.range);
+    j["still"] = motion::IsStill(d.summary.range);
     j["mean"] = MeasureJson(d.summary.mean);
     j["stddev"] = MeasureJson(d.summary.stddev);
     j["noise_sigma"] = MeasureJson(d.noise_sigma);
@@ -353,20 +355,20 @@ std::string FormatAnalysisTables(const ClipAnalysis& analysis,
       &out,
       "\nTable 5-4: resolution in bits, floor(log2(range / noise sigma)) "
       "capped at the hardware bits\n(noise sigma %g deg body, %g deg glove, "
-      "%g units position; hardware %d bits body, %d bits glove); DOFs with "
-      "range 0 have 0 bits and are not listed\n",
+      "%g units position; hardware %d bits body, %d bits glove); still DOFs "
+      "(range < %g) have 0 bits and are not listed\n",
       o.resolution.angle_sigma_deg, o.resolution.glove_sigma_deg,
       o.resolution.position_sigma, o.resolution.body_bits,
-      o.resolution.glove_bits);
+      o.resolution.glove_bits, motion::kStillRange);
   constexpr char kBitsRow[] = "%-24s %-10s %-11s %11s %9s %7s %5s\n";
   absl::StrAppendFormat(&out, kBitsRow, "joint", "channel", "group", "range",
                         "sigma", "hw bits", "bits");
-  int constant = 0;
+  int still = 0;
   for (int c = 0; c < static_cast<int>(analysis.dofs.size()); ++c) {
     const motion::ChannelInfo& info = skeleton.channel(c);
     const DofAnalysis& d = analysis.dofs[c];
-    if (!(d.summary.range > 0)) {
-      ++constant;
+    if (motion::IsStill(d.summary.range)) {
+      ++still;
       continue;
     }
     absl::StrAppendFormat(
@@ -376,9 +378,9 @@ std::string FormatAnalysisTables(const ClipAnalysis& analysis,
         absl::StrCat(d.hardware_bits), absl::StrCat(d.whole_bits()));
   }
   absl::StrAppendFormat(&out,
-                        "%d constant DOFs omitted; %d bits/frame, %g bits/s at "
+                        "%d still DOFs omitted; %d bits/frame, %g bits/s at "
                         "%g Hz\n",
-                        constant, analysis.bits_per_frame,
+                        still, analysis.bits_per_frame,
                         analysis.bits_per_frame * analysis.sample_rate_hz,
                         analysis.sample_rate_hz);
 

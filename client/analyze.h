@@ -10,7 +10,8 @@
 // joint's three angles that leave its rotation unchanged) are left as they
 // are: they are in the data a codec sees.
 //
-// Pooling per group. A DOF "moves" when its range is > 0. The unitless
+// Pooling per group. A DOF "moves" when it is not still (its range is at
+// least motion::kStillRange, motion/still.h). The unitless
 // group measures (stationarity deviations, the eq. 5-8 fit) pool every moving
 // DOF of the group. The measures with units (the Laplace scale of the
 // difference PDF, the long-term PSD and its cut-offs) pool the group's moving
@@ -22,8 +23,8 @@
 //   {"source", "frames", "sample_rate_hz", "duration_s", "channels",
 //    "settings": {...}, "bits_per_frame", "bits_per_second",
 //    "dofs": [D, ...], "groups": [G, ...]}   (groups in Table 5-1 order)
-//   D = {"joint", "channel", "group", "min", "max", "range", "mean", "stddev",
-//        "noise_sigma", "hardware_bits", "bits", "bits_exact",
+//   D = {"joint", "channel", "group", "min", "max", "range", "still", "mean",
+//        "stddev", "noise_sigma", "hardware_bits", "bits", "bits_exact",
 //        "stationarity": {"segments", "mean_deviation",
 //                         "autocovariance_deviation"} | null,
 //        "fit": {"alpha", "lambda", "points"} | null}
@@ -96,7 +97,7 @@ struct DofAnalysis {
 struct GroupAnalysis {
   motion::JointGroup group = motion::JointGroup::kRootTorso;
   int dofs = 0;
-  std::vector<int> moving;       // channels with range > 0
+  std::vector<int> moving;       // channels that are not still
   std::vector<int> pooled;       // channels of the measures with units
   bool pooled_rotations = true;  // false: pooled are positions
   int bits_per_frame = 0;        // sum of whole bits

@@ -28,8 +28,8 @@ absl::Status RunVmseVsPsnrCommand(const VmseVsPsnrArgs& args) {
   ASSIGN_OR_RETURN(std::vector<VmseVsPsnrPoint> points, RunVmseVsPsnr(clip));
   std::printf(
       "%s: %d frames at %.6g Hz\nStream-level PSNR and VPSNR in dB "
-      "(rotation DOFs with range > 0; b* = the same without the hand groups; "
-      "t* = translations) under simulated errors:\n",
+      "(rotation DOFs that move, range >= 1e-4; b* = the same without the hand "
+      "groups; t* = translations) under simulated errors:\n",
       args.path.c_str(), clip.num_frames(), clip.sample_rate_hz);
   std::fputs(FormatVmseVsPsnrTable(points).c_str(), stdout);
   const std::string title = absl::StrCat(

@@ -116,6 +116,7 @@ absl::StatusOr<EncodeSummary> EncodeClipToFile(
     s.coded_groups = coded_names;
     s.coded_psnr_db = coded.psnr_db.value_or(kInf);
     s.coded_vpsnr_db = coded.vpsnr_db.value_or(kInf);
+    s.coded_still = coded.still;
   }
   return s;
 }
@@ -239,7 +240,10 @@ void AddEncodeCommand(CLI::App& app) {
         static_cast<long long>(s->empty_packets),
         static_cast<long long>(s->file_bytes), s->bps_after_1s, s->psnr_db,
         s->vpsnr_db, s->translation_psnr_db, s->translation_vpsnr_db);
-    if (!s->coded_groups.empty()) {
+    if (!s->coded_groups.empty() && s->coded_still) {
+      std::printf("coded groups (%s): still (no rotation DOF moves: no PSNR)\n",
+                  s->coded_groups.c_str());
+    } else if (!s->coded_groups.empty()) {
       std::printf(
           "coded groups (%s): PSNR %.2f dB   VPSNR %.2f dB (rotations; the "
           "stream measures above count the groups left out, decoded as 0)\n",

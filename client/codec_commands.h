@@ -34,6 +34,7 @@ struct EncodeSummary {
   std::string coded_groups;
   double coded_psnr_db = 0;
   double coded_vpsnr_db = 0;
+  bool coded_still = false;  // every coded rotation DOF is still: no PSNR
   std::string rate_warning;
 };
 

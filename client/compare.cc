@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "motion/status_macros.h"
+#include "motion/still.h"
 
 namespace mocast::client {
 
@@ -16,6 +17,7 @@ using metrics::GroupQuality;
 nlohmann::json GroupJson(const GroupQuality& q) {
   nlohmann::json out;
   out["dofs"] = q.rotation.dofs;
+  out["still"] = q.still;
   out["mse"] = MeasureJson(q.rotation.mse);
   out["vmse"] = MeasureJson(q.rotation.vmse);
   out["pmse"] = MeasureJson(q.rotation.pmse);
@@ -36,17 +38,24 @@ constexpr char kGroupHeader[] =
 constexpr char kDofHeader[] =
     "%-24s %-10s %10s %10s %10s %10s %8s %8s %10s %8s %10s\n";
 
+// A PSNR-type value for a table: "still" when nothing it pools moves.
+std::string StillOrDb(bool still, std::optional<double> db) {
+  return still ? "still" : FormatDb(db);
+}
+
 void AppendGroupLine(std::string* out, absl::string_view name,
                      const GroupQuality& q) {
-  absl::StrAppendFormat(
-      out, kGroupHeader, name, absl::StrCat(q.rotation.dofs),
-      FormatDb(q.rotation.psnr_db), FormatDb(q.rotation.vpsnr_db),
-      FormatMeasure(q.rotation.mse), FormatMeasure(q.rotation.vmse),
-      FormatDb(q.translation.psnr_db), FormatDb(q.translation.vpsnr_db),
-      FormatMeasure(q.w), FormatMeasure(q.max_m),
-      FormatMeasure(q.mean_position_error),
-      FormatMeasure(q.mean_configuration_error),
-      absl::StrCat(q.unnatural_frames));
+  absl::StrAppendFormat(out, kGroupHeader, name, absl::StrCat(q.rotation.dofs),
+                        StillOrDb(q.rotation.still, q.rotation.psnr_db),
+                        StillOrDb(q.rotation.still, q.rotation.vpsnr_db),
+                        FormatMeasure(q.rotation.mse),
+                        FormatMeasure(q.rotation.vmse),
+                        StillOrDb(q.translation.still, q.translation.psnr_db),
+                        StillOrDb(q.translation.still, q.translation.vpsnr_db),
+                        FormatMeasure(q.w), FormatMeasure(q.max_m),
+                        FormatMeasure(q.mean_position_error),
+                        FormatMeasure(q.mean_configuration_error),
+                        absl::StrCat(q.unnatural_frames));
 }
 
 }  // namespace
@@ -78,6 +87,7 @@ nlohmann::json ClipQualityJson(const metrics::ClipQuality& quality,
     d["channel"] = std::string(motion::ChannelTypeName(info.type));
     d["group"] = std::string(motion::JointGroupName(info.group));
     d["range"] = MeasureJson(e.range);
+    d["still"] = motion::IsStill(e.range);
     d["mse"] = MeasureJson(e.mse);
     d["rmse"] = MeasureJson(e.rmse);
     d["nmse"] = MeasureJson(e.nmse);
@@ -122,10 +132,12 @@ std::string FormatClipQualityTable(const metrics::ClipQuality& quality,
                         static_cast<int>(quality.dofs.size()));
   absl::StrAppend(
       &out,
-      "Pooled over the rotation DOFs with range > 0 (dofs); t* = the "
-      "translation DOFs pooled alike;\nW (6-11), max m (6-10), mean p (6-12, "
-      "skeleton units), eps (6-14, arms), unnatural = frames flagged "
-      "(6.2.1).\n");
+      absl::StrFormat(
+          "Pooled over the rotation DOFs that move (dofs; still: range < %g, "
+          "no PSNR); t* = the translation DOFs pooled alike;\nW (6-11), max "
+          "m (6-10), mean p (6-12, skeleton units), eps (6-14, arms), "
+          "unnatural = frames flagged (6.2.1).\n",
+          motion::kStillRange));
   absl::StrAppendFormat(&out, kGroupHeader, "level", "dofs", "PSNR dB",
                         "VPSNR dB", "MSE", "VMSE", "tPSNR", "tVPSNR", "W",
                         "max m", "mean p", "eps", "unnatural");
@@ -139,12 +151,13 @@ std::string FormatClipQualityTable(const metrics::ClipQuality& quality,
                         "VPSNR dB", "max |e|");
   for (int c = 0; c < static_cast<int>(quality.dofs.size()); ++c) {
     const metrics::DofErrors& e = quality.dofs[c];
+    const bool still = motion::IsStill(e.range);
     absl::StrAppendFormat(&out, kDofHeader, skeleton.ChannelLabel(c),
                           motion::JointGroupName(skeleton.channel(c).group),
                           FormatMeasure(e.range), FormatMeasure(e.mse),
                           FormatMeasure(e.rmse), FormatMeasure(e.nmse),
-                          FormatDb(e.nsnr_db), FormatDb(e.psnr_db),
-                          FormatMeasure(e.vmse), FormatDb(e.vpsnr_db),
+                          FormatDb(e.nsnr_db), StillOrDb(still, e.psnr_db),
+                          FormatMeasure(e.vmse), StillOrDb(still, e.vpsnr_db),
                           FormatMeasure(e.max_abs_error));
   }
   return out;

@@ -4,14 +4,18 @@
 // JSON shape (metrics/README.md, "Error measures", documents each field):
 //   {"frames": N, "sample_rate_hz": f, "stream": S,
 //    "groups": {"root_torso": S, ... all eight groups ...}, "dofs": [D, ...]}
-//   S = {"dofs", "mse", "vmse", "pmse", "psnr_db", "vpmse", "vpsnr_db",
-//        "translation_psnr_db", "translation_vpsnr_db", "w", "max_m",
-//        "mean_position_error", "unnatural_frames"}
-//   D = {"joint", "channel", "group", "range", "mse", "rmse", "nmse",
-//        "nsnr_db", "pmse", "psnr_db", "vmse", "vpmse", "vpsnr_db",
+//   S = {"dofs", "still", "mse", "vmse", "pmse", "psnr_db", "vpmse",
+//        "vpsnr_db", "translation_psnr_db", "translation_vpsnr_db", "w",
+//        "max_m", "mean_position_error", "unnatural_frames"}
+//   D = {"joint", "channel", "group", "range", "still", "mse", "rmse",
+//        "nmse", "nsnr_db", "pmse", "psnr_db", "vmse", "vpmse", "vpsnr_db",
 //        "max_abs_error"}
-// A measure that is not defined (a range of 0, nothing to pool) is null; an
-// infinite one (zero error) is the string "inf" ("-inf" for -infinity).
+// A measure that is not defined (a still DOF, motion/still.h; nothing to
+// pool) is null; "still" is true for a DOF that is still and for a group
+// (or stream) whose channels are all still, which is why its PSNR and
+// VPSNR are null. An infinite measure (zero error) is the string "inf"
+// ("-inf" for -infinity). In the table, a still group's or DOF's PSNR and
+// VPSNR read "still".
 //
 // Pure functions; thread-safe.
 #ifndef MOCAST_CLIENT_COMPARE_H_

@@ -92,6 +92,8 @@ absl::StatusOr<std::vector<VmseVsPsnrPoint>> RunVmseVsPsnr(
           g == motion::JointGroup::kRightHand) {
         continue;
       }
+      // A group of still DOFs reports their MSE but pools no range.
+      if (quality.group(g).rotation.dofs == 0) continue;
       body_mse += quality.group(g).rotation.mse;
       body_vmse += quality.group(g).rotation.vmse;
       body_sum_sq_range += quality.group(g).rotation.sum_sq_range;

@@ -9,6 +9,7 @@
 #include "client/commands.h"
 #include "motion/bvh.h"
 #include "motion/group_mapping.h"
+#include "motion/still.h"
 
 namespace mocast::client {
 
@@ -16,7 +17,8 @@ int CountStaticChannels(const motion::Clip& clip) {
   int count = 0;
   for (int c = 0; c < clip.num_channels(); ++c) {
     if (clip.num_frames() == 0 ||
-        clip.frames.col(c).maxCoeff() == clip.frames.col(c).minCoeff()) {
+        motion::IsStill(clip.frames.col(c).maxCoeff() -
+                        clip.frames.col(c).minCoeff())) {
       ++count;
     }
   }
@@ -41,8 +43,9 @@ std::string FormatClipInfo(const motion::Clip& clip,
   absl::StrAppendFormat(&out, "sample rate: %.6g Hz\n", clip.sample_rate_hz);
   absl::StrAppendFormat(&out, "frames:      %d\n", clip.num_frames());
   absl::StrAppendFormat(&out, "duration:    %.3f s\n", clip.duration_s());
-  absl::StrAppendFormat(&out, "static:      %d channels never move\n",
-                        CountStaticChannels(clip));
+  absl::StrAppendFormat(&out,
+                        "static:      %d channels never move (range < %g)\n",
+                        CountStaticChannels(clip), motion::kStillRange);
   absl::StrAppend(&out, "groups:\n");
   for (motion::JointGroup g : motion::kAllJointGroups) {
     std::vector<std::string> names;

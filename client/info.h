@@ -9,7 +9,8 @@
 
 namespace mocast::client {
 
-// Channels whose value never changes over the clip (max == min).
+// Channels that never move: still over the clip (motion::IsStill of their
+// range, below motion::kStillRange), all of them for a clip without frames.
 int CountStaticChannels(const motion::Clip& clip);
 
 // The text `mocast info` prints for `clip` read from `source`.

@@ -34,10 +34,13 @@ size_t NameWidth(absl::Span<const v1::StreamStats> streams) {
 std::string TierColumns(const std::string& tier, const std::string& measured,
                         const std::string& subscribers,
                         const v1::GroupQuality& q, const std::string& skipped) {
+  auto db = [&q](double value) {
+    return q.still() ? std::string("still") : FormatDb(value);
+  };
   return absl::StrFormat("%-12s %9s %5s %7s %7s %8s %9s %8s", tier, measured,
-                         subscribers, FormatDb(q.psnr_db()),
-                         FormatDb(q.vpsnr_db()), FormatDb(q.total_psnr_db()),
-                         FormatDb(q.total_vpsnr_db()), skipped);
+                         subscribers, db(q.psnr_db()), db(q.vpsnr_db()),
+                         db(q.total_psnr_db()), db(q.total_vpsnr_db()),
+                         skipped);
 }
 
 }  // namespace

@@ -35,7 +35,8 @@ std::string FormatKbps(double bps);
 // the window and in total, and frames skipped by slow subscribers. A stream
 // without tiers gets one row with "-" for the tier columns; no streams give
 // a "(no live streams)" line under the header. per_group: after each tier,
-// one row per joint group with its PSNR and VPSNR.
+// one row per joint group with its PSNR and VPSNR. A group (or stream) whose
+// channels are all still (GroupQuality.still) reads "still" there.
 std::string FormatStatsTable(absl::Span<const v1::StreamStats> streams,
                              bool per_group = false);
 

@@ -47,9 +47,14 @@ void AddCounter(MetricFamily* family, std::vector<ClientMetric::Label> labels,
   family->metric.push_back(std::move(metric));
 }
 
+// The window PSNR and VPSNR of one group; no sample while one is undefined
+// or the group is still (motion/still.h: a number there would mislead).
 void AddQuality(MetricFamily* psnr, MetricFamily* vpsnr,
                 const std::vector<ClientMetric::Label>& tier_labels,
-                const std::string& group, const metrics::Quality& quality) {
+                const std::string& group,
+                const metrics::WindowedQuality& windowed) {
+  if (windowed.still) return;
+  const metrics::Quality& quality = windowed.window;
   std::vector<ClientMetric::Label> labels = tier_labels;
   labels.push_back({"group", group});
   if (quality.psnr_db.has_value()) AddGauge(psnr, labels, *quality.psnr_db);
@@ -102,12 +107,14 @@ std::vector<MetricFamily> MetricsExporter::Collect() const {
   MetricFamily psnr = Family(
       "mocast_psnr_decibels",
       "PSNR of the tier's reconstruction over the quality window, per joint "
-      "group (group=\"all\": the whole skeleton); absent while undefined.",
+      "group (group=\"all\": the whole skeleton); absent while undefined "
+      "and for a group whose channels are all still (range < 1e-4).",
       MetricType::Gauge);
   MetricFamily vpsnr =
       Family("mocast_vpsnr_decibels",
              "Visual PSNR (VMSE-based) of the tier's reconstruction over the "
-             "quality window, per joint group; absent while undefined.",
+             "quality window, per joint group; absent while undefined and "
+             "for a still group.",
              MetricType::Gauge);
   MetricFamily latency =
       Family("mocast_ingest_to_send_latency_seconds",
@@ -135,9 +142,9 @@ std::vector<MetricFamily> MetricsExporter::Collect() const {
       for (const GroupStats& group : tier.groups) {
         AddQuality(&psnr, &vpsnr, labels,
                    std::string(motion::JointGroupName(group.group)),
-                   group.quality.window);
+                   group.quality);
       }
-      AddQuality(&psnr, &vpsnr, labels, "all", tier.all.window);
+      AddQuality(&psnr, &vpsnr, labels, "all", tier.all);
     }
     ClientMetric histogram = Labelled({stream_label});
     uint64_t cumulative = 0;

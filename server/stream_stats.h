@@ -15,6 +15,8 @@ namespace mocast::server {
 
 struct GroupStats {
   motion::JointGroup group = motion::JointGroup::kRootTorso;
+  // quality.still: every channel of the group is still (motion/still.h),
+  // so its PSNR and VPSNR are nullopt by the rule; GroupQuality.still.
   metrics::WindowedQuality quality;
 };
 
@@ -31,7 +33,8 @@ struct TierStats {
   std::string rate_warning;
   // The groups the stream has (with channels), in JointGroup order.
   std::vector<GroupStats> groups;
-  metrics::WindowedQuality all;  // rotation DOFs of the whole skeleton
+  // Rotation DOFs of the whole skeleton; all.still: every channel is still.
+  metrics::WindowedQuality all;
 };
 
 struct StreamStats {

@@ -108,10 +108,13 @@ void StatsToProto(const StreamStats& stats, v1::StreamStats* out) {
     t->set_frames_skipped(tier.frames_skipped);
     t->set_rate_warning(tier.rate_warning);
     for (const GroupStats& group : tier.groups) {
+      v1::GroupQuality* g = t->add_groups();
       proto::QualityToProto(motion::JointGroupName(group.group), group.quality,
-                            t->add_groups());
+                            g);
+      g->set_still(group.quality.still);
     }
     proto::QualityToProto("all", tier.all, t->mutable_all());
+    t->mutable_all()->set_still(tier.all.still);
   }
 }
 

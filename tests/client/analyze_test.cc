@@ -225,7 +225,7 @@ TEST(AnalyzeClipTest, ConstantClipHasNoNan) {
   EXPECT_TRUE(j["dofs"][0]["stationarity"].is_null());
   EXPECT_EQ(j["groups"][0]["pooled_kind"], "none");
   const std::string text = FormatAnalysisTables(*a, clip.skeleton, "constant");
-  EXPECT_THAT(text, HasSubstr("6 constant DOFs omitted"));
+  EXPECT_THAT(text, HasSubstr("6 still DOFs omitted"));
   EXPECT_THAT(text, Not(HasSubstr("nan")));
 }
 
@@ -285,7 +285,7 @@ TEST(AnalyzeClipTest, TablesAndJson) {
   EXPECT_THAT(text, HasSubstr("Table 5-4"));
   EXPECT_THAT(text,
               HasSubstr("Hips                     Xposition  root_torso"));
-  EXPECT_THAT(text, HasSubstr("1 constant DOFs omitted"));
+  EXPECT_THAT(text, HasSubstr("1 still DOFs omitted"));
   EXPECT_THAT(text, HasSubstr("neck_head"));
   const nlohmann::json j = AnalysisJson(*a, clip.skeleton, "small.bvh");
   ExpectFinite(j);

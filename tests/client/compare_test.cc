@@ -80,6 +80,7 @@ std::vector<std::string> Keys(const nlohmann::json& object) {
 }
 
 const std::vector<std::string> kStreamKeys = {"dofs",
+                                              "still",
                                               "mse",
                                               "vmse",
                                               "pmse",
@@ -93,9 +94,9 @@ const std::vector<std::string> kStreamKeys = {"dofs",
                                               "mean_position_error",
                                               "unnatural_frames"};
 const std::vector<std::string> kDofKeys = {
-    "joint", "channel", "group",    "range",        "mse",
-    "rmse",  "nmse",    "nsnr_db",  "pmse",         "psnr_db",
-    "vmse",  "vpmse",   "vpsnr_db", "max_abs_error"};
+    "joint",   "channel", "group", "range",    "still",
+    "mse",     "rmse",    "nmse",  "nsnr_db",  "pmse",
+    "psnr_db", "vmse",    "vpmse", "vpsnr_db", "max_abs_error"};
 
 TEST(MeasureJsonTest, NullInfAndNumbers) {
   EXPECT_TRUE(MeasureJson(std::nullopt).is_null());
@@ -503,7 +504,7 @@ TEST(CompareDevelopmentClipsTest, EveryClipAgainstAQuantizedCopy) {
               : 0.5 / 360 * d["range"].get<double>() + 1e-9);
       if (d["channel"].get<std::string>().find("rotation") !=
               std::string::npos &&
-          d["range"].get<double>() > 0) {
+          !d["still"].get<bool>()) {
         mse += d["mse"].get<double>();
       }
     }
