@@ -36,6 +36,7 @@
 #include "metrics/error_measures.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
+#include "motion/still.h"
 
 namespace mocast {
 namespace {
@@ -249,7 +250,7 @@ int Main(int argc, char** argv) {
     if (!motion::IsRotation(clip->skeleton.channel(c).type)) continue;
     for (int n = 0; n < frames; ++n) column[n] = clip->frames(n, c);
     const double r = metrics::Range(column);
-    if (r > 0) rotations.push_back(c), sum_sq_range += r * r;
+    if (!motion::IsStill(r)) rotations.push_back(c), sum_sq_range += r * r;
   }
 
   std::vector<Point> curve;
