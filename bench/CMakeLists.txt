@@ -38,3 +38,16 @@ target_compile_definitions(codec_rd PRIVATE
   MOCAST_DEFAULT_BVH_DIR="${MOCAST_BENCH_BVH_DIR}")
 target_compile_definitions(codec_speed PRIVATE
   MOCAST_DEFAULT_SPEED_CLIP="${MOCAST_SOURCE_ROOT}/tests/data/cmu-max_131_01.bvh")
+
+# load: the fan-out benchmark against NATS; runs the built mocastd and
+# Debian's nats-server.
+find_library(MOCAST_NATS_LIBRARY nats REQUIRED)
+add_executable(load load.cc)
+target_include_directories(load PRIVATE ${MOCAST_SOURCE_ROOT})
+target_link_libraries(load PRIVATE mocast_codec mocast_proto gRPC::grpc++
+  CLI11::CLI11 ${MOCAST_NATS_LIBRARY} Threads::Threads)
+add_dependencies(load mocastd)
+target_compile_definitions(load PRIVATE
+  MOCAST_LOAD_DEFAULT_CLIP="${MOCAST_SOURCE_ROOT}/tests/data/cmu-max_131_01.bvh"
+  MOCAST_LOAD_DEFAULT_MOCASTD="$<TARGET_FILE:mocastd>"
+  MOCAST_LOAD_DEFAULT_OUTPUT="${MOCAST_SOURCE_ROOT}/bench/results/load.md")
