@@ -2,7 +2,8 @@
 // subscription, packets (encoded, or decoded frames) and gaps. Messages are
 // immutable once built and shared (std::shared_ptr<const ...>) by every
 // subscriber of a tier that takes the same groups in the same format; the
-// service converts them to SubscribeResponse when it writes them.
+// service converts them to SubscribeResponse when it writes them, a packet
+// once for all its subscribers (WireForm).
 #ifndef MOCAST_SERVER_DELIVERY_H_
 #define MOCAST_SERVER_DELIVERY_H_
 
@@ -12,7 +13,9 @@
 #include <string>
 #include <vector>
 
+#include "absl/base/call_once.h"
 #include "codec/codec_config.h"
+#include "grpcpp/support/slice.h"
 #include "motion/clip.h"
 #include "proto/convert.h"
 
@@ -33,6 +36,13 @@ struct SubscriptionStartInfo {
   uint64_t first_sequence = 0;
 };
 
+// A message's serialized form, built at most once (by whichever thread
+// first needs it, under `once`) and then read by any number of threads.
+struct WireForm {
+  absl::once_flag once;
+  grpc::Slice bytes;
+};
+
 // One packet of a tier for one group set and format.
 struct OutboundPacket {
   bool intra = false;
@@ -45,6 +55,9 @@ struct OutboundPacket {
   std::vector<int64_t> capture_times_us;           // one per frame
   int64_t server_time_us = 0;                      // when it was fanned out
   std::chrono::steady_clock::time_point ingested;  // when its batch arrived
+  // The SubscribeResponse carrying it, for the service to write to every
+  // subscriber (server/wire_convert.h); empty until the first write.
+  mutable WireForm wire;
 
   int num_frames() const { return static_cast<int>(sequences.size()); }
   uint64_t first_sequence() const { return sequences.front(); }

@@ -16,9 +16,8 @@ grpc::ServerReadReactor<v1::PublishRequest>* MotionService::Publish(
   return new PublishReactor(hub_, context, response);
 }
 
-grpc::ServerWriteReactor<v1::SubscribeResponse>* MotionService::Subscribe(
-    grpc::CallbackServerContext* /*context*/,
-    const v1::SubscribeRequest* request) {
+grpc::ServerWriteReactor<grpc::ByteBuffer>* MotionService::Subscribe(
+    grpc::CallbackServerContext* /*context*/, const grpc::ByteBuffer* request) {
   return new SubscribeReactor(hub_, *request);
 }
 

@@ -15,7 +15,10 @@
 
 namespace mocast::server {
 
-class MotionService final : public v1::MotionService::CallbackService {
+// Subscribe is raw: its reactor writes pre-serialized responses.
+class MotionService final
+    : public v1::MotionService::WithRawCallbackMethod_Subscribe<
+          v1::MotionService::CallbackService> {
  public:
   MotionService(StreamHub* hub, StatsTicker* ticker)
       : hub_(hub), ticker_(ticker) {}
@@ -24,9 +27,9 @@ class MotionService final : public v1::MotionService::CallbackService {
       grpc::CallbackServerContext* context,
       v1::PublishResponse* response) override;
 
-  grpc::ServerWriteReactor<v1::SubscribeResponse>* Subscribe(
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* Subscribe(
       grpc::CallbackServerContext* context,
-      const v1::SubscribeRequest* request) override;
+      const grpc::ByteBuffer* request) override;
 
   grpc::ServerUnaryReactor* ListStreams(
       grpc::CallbackServerContext* context,

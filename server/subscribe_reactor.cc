@@ -8,7 +8,16 @@
 namespace mocast::server {
 
 SubscribeReactor::SubscribeReactor(StreamHub* hub,
-                                   const v1::SubscribeRequest& request) {
+                                   const grpc::ByteBuffer& serialized) {
+  v1::SubscribeRequest request;
+  grpc::ByteBuffer buffer(serialized);  // shares the slices
+  if (!grpc::SerializationTraits<v1::SubscribeRequest>::Deserialize(&buffer,
+                                                                    &request)
+           .ok()) {
+    Finish(ToGrpcStatus(
+        absl::InvalidArgumentError("the SubscribeRequest does not parse")));
+    return;
+  }
   absl::StatusOr<SubscribeOptions> options = SubscribeOptionsFromProto(request);
   if (!options.ok()) {
     Finish(ToGrpcStatus(options.status()));
@@ -22,10 +31,11 @@ SubscribeReactor::SubscribeReactor(StreamHub* hub,
 }
 
 size_t SubscribeReactor::WriteMessage(const OutboundMessage& message) {
-  MessageToProto(message, format_, &response_);
-  const size_t bytes = response_.ByteSizeLong();
+  grpc::Slice bytes = SerializedMessage(message, format_);
+  const size_t size = bytes.size();
+  response_ = grpc::ByteBuffer(&bytes, 1);
   StartWrite(&response_);
-  return bytes;
+  return size;
 }
 
 void SubscribeReactor::FinishCall(const absl::Status& status) {

@@ -3,6 +3,11 @@
 // Subscriber's sink (server/subscriber.h): writes start from the publisher's
 // thread or from OnWriteDone, at most one at a time.
 //
+// The call is raw (MotionService serves Subscribe with ByteBuffers): the
+// reactor parses the request and writes each SubscribeResponse already
+// serialized, a packet's bytes shared by all its subscribers
+// (SerializedMessage, server/wire_convert.h). The wire is the .proto's.
+//
 // Deletes itself in OnDone().
 #ifndef MOCAST_SERVER_SUBSCRIBE_REACTOR_H_
 #define MOCAST_SERVER_SUBSCRIBE_REACTOR_H_
@@ -20,11 +25,12 @@
 namespace mocast::server {
 
 class SubscribeReactor final
-    : public grpc::ServerWriteReactor<v1::SubscribeResponse>,
+    : public grpc::ServerWriteReactor<grpc::ByteBuffer>,
       public SubscriberSink {
  public:
-  // `hub` outlives the call.
-  SubscribeReactor(StreamHub* hub, const v1::SubscribeRequest& request);
+  // `hub` outlives the call; `request` is a serialized SubscribeRequest
+  // (INVALID_ARGUMENT if it does not parse).
+  SubscribeReactor(StreamHub* hub, const grpc::ByteBuffer& request);
 
   // SubscriberSink.
   size_t WriteMessage(const OutboundMessage& message) override;
@@ -37,7 +43,7 @@ class SubscribeReactor final
  private:
   std::shared_ptr<Subscriber> subscriber_;  // null if the request was bad
   DeliveryFormat format_ = DeliveryFormat::kEncoded;
-  v1::SubscribeResponse response_;  // the write in flight
+  grpc::ByteBuffer response_;  // the write in flight
 };
 
 }  // namespace mocast::server

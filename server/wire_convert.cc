@@ -95,6 +95,26 @@ void MessageToProto(const OutboundMessage& message, DeliveryFormat format,
   frames->set_server_time_us(packet.server_time_us);
 }
 
+namespace {
+
+grpc::Slice Serialize(const OutboundMessage& message, DeliveryFormat format) {
+  v1::SubscribeResponse response;
+  MessageToProto(message, format, &response);
+  return grpc::Slice(response.SerializeAsString());
+}
+
+}  // namespace
+
+grpc::Slice SerializedMessage(const OutboundMessage& message,
+                              DeliveryFormat format) {
+  if (message.kind != OutboundMessage::Kind::kPacket) {
+    return Serialize(message, format);
+  }
+  WireForm& wire = message.packet->wire;
+  absl::call_once(wire.once, [&] { wire.bytes = Serialize(message, format); });
+  return wire.bytes;
+}
+
 void StatsToProto(const StreamStats& stats, v1::StreamStats* out) {
   out->Clear();
   out->set_stream(stats.stream);

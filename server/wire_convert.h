@@ -7,6 +7,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "grpcpp/support/slice.h"
 #include "mocast/v1/mocast.pb.h"
 #include "server/delivery.h"
 #include "server/stream_stats.h"
@@ -26,6 +27,13 @@ absl::Status FrameBatchFromProto(const v1::FrameBatch& proto, int num_channels,
 
 void MessageToProto(const OutboundMessage& message, DeliveryFormat format,
                     v1::SubscribeResponse* out);
+
+// The serialized SubscribeResponse of `message` (MessageToProto, then
+// serialized), as one slice. A packet's is built once, by the first caller,
+// and shared by every later one (OutboundPacket::wire): `format` must be the
+// packet's own. Thread-safe.
+grpc::Slice SerializedMessage(const OutboundMessage& message,
+                              DeliveryFormat format);
 
 void StatsToProto(const StreamStats& stats, v1::StreamStats* out);
 
