@@ -69,13 +69,17 @@ struct GapInfo {
   uint64_t resume_sequence = 0;
 };
 
-// One message of a subscription, in order.
+// One message of a subscription, in order. kBatch (batched delivery,
+// SubscribeOptions::max_delay_ms) carries consecutive packets of one
+// subscriber as one message: their frames follow each other.
 struct OutboundMessage {
-  enum class Kind { kStart, kPacket, kGap };
+  enum class Kind { kStart, kPacket, kGap, kBatch };
   Kind kind = Kind::kPacket;
-  std::shared_ptr<const SubscriptionStartInfo> start;  // kStart
-  std::shared_ptr<const OutboundPacket> packet;        // kPacket
-  GapInfo gap;                                         // kGap
+  std::shared_ptr<const SubscriptionStartInfo> start;        // kStart
+  std::shared_ptr<const OutboundPacket> packet;              // kPacket
+  GapInfo gap;                                               // kGap
+  std::vector<std::shared_ptr<const OutboundPacket>> batch;  // kBatch
+  int64_t batch_time_us = 0;  // kBatch: when it was sent
 };
 
 }  // namespace mocast::server

@@ -3,6 +3,9 @@
 #include <chrono>
 #include <utility>
 
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
+
 namespace mocast::server {
 
 Subscriber::Subscriber(SubscribeOptions options, SubscriberSink* sink)
@@ -46,7 +49,22 @@ void Subscriber::Kick() {
     absl::MutexLock lock(&mu_);
     if (writing_ || finish_called_ || sink_ == nullptr) return;
     if (queue_ != nullptr && !queue_->empty()) {
-      message = queue_->Pop();
+      const OutboundMessage& front = queue_->front();
+      if (options_.max_delay_ms > 0 &&
+          front.kind == OutboundMessage::Kind::kPacket) {
+        const auto due = front.packet->ingested +
+                         std::chrono::milliseconds(options_.max_delay_ms) -
+                         kFlushMargin;
+        // Held until due, unless the call is ending.
+        if (!final_status_.has_value() &&
+            std::chrono::steady_clock::now() + kFlushTolerance < due) {
+          return;
+        }
+        message = queue_->PopBatch(kMaxBatchPackets);
+        message.batch_time_us = absl::ToUnixMicros(absl::Now());
+      } else {
+        message = queue_->Pop();
+      }
       writing_ = true;
       write = true;
       counters = counters_;
@@ -65,12 +83,19 @@ void Subscriber::Kick() {
     return;
   }
   const size_t bytes = sink->WriteMessage(message);
-  if (counters != nullptr && message.kind == OutboundMessage::Kind::kPacket) {
-    counters->packets_sent.fetch_add(1, std::memory_order_relaxed);
-    counters->bytes_sent.fetch_add(bytes, std::memory_order_relaxed);
-    if (counters->send_latency != nullptr) {
-      const std::chrono::duration<double> latency =
-          std::chrono::steady_clock::now() - message.packet->ingested;
+  if (counters == nullptr) return;
+  if (message.kind == OutboundMessage::Kind::kPacket) {
+    message.batch.push_back(message.packet);
+  } else if (message.kind != OutboundMessage::Kind::kBatch) {
+    return;
+  }
+  counters->packets_sent.fetch_add(message.batch.size(),
+                                   std::memory_order_relaxed);
+  counters->bytes_sent.fetch_add(bytes, std::memory_order_relaxed);
+  if (counters->send_latency != nullptr) {
+    const auto now = std::chrono::steady_clock::now();
+    for (const auto& packet : message.batch) {
+      const std::chrono::duration<double> latency = now - packet->ingested;
       counters->send_latency->Record(latency.count());
     }
   }

@@ -15,6 +15,7 @@
 #define MOCAST_SERVER_SUBSCRIBER_H_
 
 #include <atomic>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -39,7 +40,19 @@ struct SubscribeOptions {
   codec::GroupMask groups = codec::kAllGroups;
   DeliveryFormat format = DeliveryFormat::kEncoded;
   bool wait_for_stream = false;
+  // Batched delivery: packets are held while their frames are younger
+  // than this (from ingest), then sent together as one kBatch message.
+  // 0: every packet at once.
+  int max_delay_ms = 0;
 };
+
+// What batched delivery keeps in hand: a packet is due kFlushMargin before
+// its max_delay_ms is up (the write still has to reach the wire); a kick
+// within kFlushTolerance of that already sends it.
+inline constexpr std::chrono::milliseconds kFlushMargin{5};
+inline constexpr std::chrono::milliseconds kFlushTolerance{2};
+// The most packets of one batch.
+inline constexpr int kMaxBatchPackets = 256;
 
 // Counters of a tier's deliveries, shared by the tier and its subscribers.
 struct DeliveryCounters {
@@ -82,6 +95,9 @@ class Subscriber {
   SubscriberQueue::PushResult Push(
       std::shared_ptr<const OutboundPacket> packet);
   // Starts a write or the finish if there is one to do and none in flight.
+  // With max_delay_ms, packets are held until the oldest is due (its
+  // ingest + max_delay_ms - kFlushMargin): whoever fans out to a batching
+  // subscriber must Kick() it again then (Tier's flush alarm does).
   void Kick();
 
   // Ends after the queued messages are written. The first of End/Abort

@@ -48,6 +48,7 @@ SubscriberQueue::PushResult SubscriberQueue::Push(
           pending_skipped_ += message.gap.frames_skipped;
           break;
         case OutboundMessage::Kind::kPacket:
+        case OutboundMessage::Kind::kBatch:  // never queued
           break;
       }
     }
@@ -83,6 +84,19 @@ OutboundMessage SubscriberQueue::Pop() {
     queued_frames_ -= message.packet->num_frames();
   }
   return message;
+}
+
+OutboundMessage SubscriberQueue::PopBatch(int max_packets) {
+  OutboundMessage batch;
+  batch.kind = OutboundMessage::Kind::kBatch;
+  while (!messages_.empty() &&
+         messages_.front().kind == OutboundMessage::Kind::kPacket &&
+         static_cast<int>(batch.batch.size()) < max_packets &&
+         (batch.batch.empty() || messages_.front().packet->first_sequence() ==
+                                     batch.batch.back()->last_sequence() + 1)) {
+    batch.batch.push_back(Pop().packet);
+  }
+  return batch;
 }
 
 void SubscriberQueue::Clear() {

@@ -43,8 +43,14 @@ class SubscriberQueue {
   PushResult Push(std::shared_ptr<const OutboundPacket> packet);
 
   bool empty() const { return messages_.empty(); }
+  // The oldest message; the queue must not be empty.
+  const OutboundMessage& front() const { return messages_.front(); }
   // Removes and returns the oldest message; the queue must not be empty.
   OutboundMessage Pop();
+  // Removes the packets at the front, at most `max_packets`, as long as each
+  // starts at the frame after the previous one's last, and returns them as
+  // one kBatch message. The front must be a packet.
+  OutboundMessage PopBatch(int max_packets);
   // Drops every queued message (the end of a subscription).
   void Clear();
 

@@ -175,7 +175,19 @@ absl::Status Tier::Deliver(const FrameBatch& batch,
     }
     if (member.subscriber->Push(it->packet).wants_intra) RequestIntra();
   }
-  for (const Member& member : members) member.subscriber->Kick();
+  std::vector<int> delays;
+  for (const Member& member : members) {
+    member.subscriber->Kick();
+    if (member.max_delay_ms > 0 &&
+        std::find(delays.begin(), delays.end(), member.max_delay_ms) ==
+            delays.end()) {
+      delays.push_back(member.max_delay_ms);
+    }
+  }
+  for (int delay : delays) {
+    ScheduleFlush(batch.received + std::chrono::milliseconds(delay) -
+                  kFlushMargin);
+  }
   return absl::OkStatus();
 }
 
@@ -202,10 +214,56 @@ bool Tier::AddSubscriber(std::shared_ptr<Subscriber> subscriber,
       })) {
     return false;
   }
-  members_.push_back({std::move(subscriber), groups, format});
+  const int max_delay_ms = subscriber->options().max_delay_ms;
+  members_.push_back({std::move(subscriber), groups, format, max_delay_ms});
   version_->fetch_add(1);
   RequestIntra();
   return true;
+}
+
+void Tier::ScheduleFlush(std::chrono::steady_clock::time_point due) {
+  absl::MutexLock lock(&flush_mu_);
+  flush_due_.insert(due);
+  if (!flush_armed_ || *flush_due_.begin() < flush_armed_at_) {
+    ArmFlush(*flush_due_.begin());
+  }
+}
+
+void Tier::ArmFlush(std::chrono::steady_clock::time_point due) {
+  // Replacing the alarm cancels the one set before (its callback gets
+  // false); gRPC's alarm outlives its object until its callback has run.
+  flush_alarm_ = std::make_unique<grpc::Alarm>();
+  flush_armed_ = true;
+  flush_armed_at_ = due;
+  std::weak_ptr<Tier> self = weak_from_this();
+  flush_alarm_->Set(std::chrono::system_clock::now() +
+                        (due - std::chrono::steady_clock::now()),
+                    [self](bool fired) {
+                      if (!fired) return;
+                      if (std::shared_ptr<Tier> tier = self.lock()) {
+                        tier->OnFlushAlarm();
+                      }
+                    });
+}
+
+void Tier::OnFlushAlarm() {
+  {
+    absl::MutexLock lock(&flush_mu_);
+    flush_armed_ = false;
+    const auto now = std::chrono::steady_clock::now() + kFlushTolerance;
+    while (!flush_due_.empty() && *flush_due_.begin() <= now) {
+      flush_due_.erase(flush_due_.begin());
+    }
+    if (!flush_due_.empty()) ArmFlush(*flush_due_.begin());
+  }
+  std::vector<std::shared_ptr<Subscriber>> batching;
+  {
+    absl::MutexLock lock(&mu_);
+    for (const Member& member : members_) {
+      if (member.max_delay_ms > 0) batching.push_back(member.subscriber);
+    }
+  }
+  for (const auto& subscriber : batching) subscriber->Kick();
 }
 
 void Tier::RemoveSubscriber(const Subscriber* subscriber) {

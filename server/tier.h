@@ -7,6 +7,12 @@
 // A subscriber starts at an intra packet: joining asks the encoder for one,
 // at most one extra intra frame per `min_intra_gap_s` of stream time.
 //
+// Batched delivery (SubscribeOptions::max_delay_ms): a subscriber holds its
+// packets until the oldest is due; the tier keeps one alarm (grpc::Alarm, on
+// gRPC's executor, no thread of its own) set at the next packet's due time
+// for each max_delay_ms its members ask, and kicks its batching members
+// when it fires.
+//
 // Thread-safety: Encode() is called by the stream's publisher, one call at a
 // time; everything else may be called from any thread. Lock order: a Tier's
 // mutex before a Subscriber's; sink calls are made with no lock held.
@@ -18,6 +24,7 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -27,6 +34,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "codec/stream_encoder.h"
+#include "grpcpp/alarm.h"
 #include "metrics/quality_meter.h"
 #include "motion/clip.h"
 #include "proto/convert.h"
@@ -93,6 +101,7 @@ class Tier : public std::enable_shared_from_this<Tier> {
     std::shared_ptr<Subscriber> subscriber;
     codec::GroupMask groups;
     DeliveryFormat format;
+    int max_delay_ms;
   };
 
   Tier(std::shared_ptr<const proto::StreamDescription> stream,
@@ -107,6 +116,11 @@ class Tier : public std::enable_shared_from_this<Tier> {
   }
   // Measures and fans out one packet of the batch.
   absl::Status Deliver(const FrameBatch& batch, codec::EncodedPacket& packet);
+  // Batched delivery: kick the batching members at `due`.
+  void ScheduleFlush(std::chrono::steady_clock::time_point due);
+  void ArmFlush(std::chrono::steady_clock::time_point due)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(flush_mu_);
+  void OnFlushAlarm();
   std::shared_ptr<const OutboundPacket> Assemble(
       const FrameBatch& batch, const codec::EncodedPacket& packet,
       int first_row, codec::GroupMask groups, DeliveryFormat format,
@@ -139,6 +153,15 @@ class Tier : public std::enable_shared_from_this<Tier> {
   size_t window_bytes_ ABSL_GUARDED_BY(mu_) = 0;
   std::vector<Member> members_ ABSL_GUARDED_BY(mu_);
   std::string rate_warning_ ABSL_GUARDED_BY(mu_);
+
+  // Batched delivery's flush times, and the alarm set at the first of them.
+  absl::Mutex flush_mu_ ABSL_ACQUIRED_AFTER(mu_);
+  std::set<std::chrono::steady_clock::time_point> flush_due_
+      ABSL_GUARDED_BY(flush_mu_);
+  std::unique_ptr<grpc::Alarm> flush_alarm_ ABSL_GUARDED_BY(flush_mu_);
+  std::chrono::steady_clock::time_point flush_armed_at_
+      ABSL_GUARDED_BY(flush_mu_);
+  bool flush_armed_ ABSL_GUARDED_BY(flush_mu_) = false;
 };
 
 }  // namespace mocast::server

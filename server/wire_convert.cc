@@ -28,6 +28,12 @@ absl::StatusOr<SubscribeOptions> SubscribeOptionsFromProto(
           absl::StrCat("unknown delivery ", request.delivery()));
   }
   options.wait_for_stream = request.wait_for_stream();
+  if (request.max_delay_ms() > kMaxDelayMs) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_delay_ms ", request.max_delay_ms(),
+                     " is over the most, ", kMaxDelayMs));
+  }
+  options.max_delay_ms = static_cast<int>(request.max_delay_ms());
   return options;
 }
 
@@ -48,6 +54,46 @@ absl::Status FrameBatchFromProto(const v1::FrameBatch& proto, int num_channels,
   }
   return absl::OkStatus();
 }
+
+namespace {
+
+void DecodedFramesToProto(const OutboundPacket& packet,
+                          v1::DecodedFrames* frames) {
+  const int channels = static_cast<int>(packet.frames.cols());
+  for (int i = 0; i < packet.num_frames(); ++i) {
+    proto::FrameToProto(
+        absl::MakeConstSpan(packet.frames.row(i).data(), channels),
+        packet.sequences[i], packet.capture_times_us[i], frames->add_frames());
+  }
+}
+
+void BatchToProto(const OutboundMessage& message, DeliveryFormat format,
+                  v1::SubscribeResponse* out) {
+  if (format == DeliveryFormat::kDecoded) {
+    v1::DecodedFrames* frames = out->mutable_frames();
+    for (const auto& packet : message.batch) {
+      DecodedFramesToProto(*packet, frames);
+    }
+    frames->set_server_time_us(message.batch_time_us);
+    return;
+  }
+  v1::PacketBatch* batch = out->mutable_batch();
+  std::string* data = batch->mutable_data();
+  for (const auto& packet : message.batch) {
+    data->append(packet->data);
+    batch->add_sizes(static_cast<uint32_t>(packet->data.size()));
+  }
+  if (!message.batch.empty()) {
+    batch->set_first_sequence(message.batch.front()->first_sequence());
+    batch->set_last_sequence(message.batch.back()->last_sequence());
+    batch->set_first_capture_time_us(
+        message.batch.front()->capture_times_us.front());
+    batch->set_capture_time_us(message.batch.back()->capture_times_us.back());
+  }
+  batch->set_server_time_us(message.batch_time_us);
+}
+
+}  // namespace
 
 void MessageToProto(const OutboundMessage& message, DeliveryFormat format,
                     v1::SubscribeResponse* out) {
@@ -71,6 +117,9 @@ void MessageToProto(const OutboundMessage& message, DeliveryFormat format,
       gap->set_resume_sequence(message.gap.resume_sequence);
       return;
     }
+    case OutboundMessage::Kind::kBatch:
+      BatchToProto(message, format, out);
+      return;
     case OutboundMessage::Kind::kPacket:
       break;
   }
@@ -86,12 +135,7 @@ void MessageToProto(const OutboundMessage& message, DeliveryFormat format,
     return;
   }
   v1::DecodedFrames* frames = out->mutable_frames();
-  const int channels = static_cast<int>(packet.frames.cols());
-  for (int i = 0; i < packet.num_frames(); ++i) {
-    proto::FrameToProto(
-        absl::MakeConstSpan(packet.frames.row(i).data(), channels),
-        packet.sequences[i], packet.capture_times_us[i], frames->add_frames());
-  }
+  DecodedFramesToProto(packet, frames);
   frames->set_server_time_us(packet.server_time_us);
 }
 

@@ -16,7 +16,11 @@
 
 namespace mocast::server {
 
-// InvalidArgument for an unknown group name or delivery value.
+// The largest SubscribeRequest.max_delay_ms.
+inline constexpr uint32_t kMaxDelayMs = 1000;
+
+// InvalidArgument for an unknown group name or delivery value, or a
+// max_delay_ms over kMaxDelayMs.
 absl::StatusOr<SubscribeOptions> SubscribeOptionsFromProto(
     const v1::SubscribeRequest& request);
 

@@ -49,6 +49,9 @@ std::vector<std::string> Drain(SubscriberQueue* queue) {
         out.push_back("G" + std::to_string(m.gap.frames_skipped) + "@" +
                       std::to_string(m.gap.resume_sequence));
         break;
+      case Kind::kBatch:  // PopBatch only
+        out.push_back("B");
+        break;
     }
   }
   EXPECT_EQ(queue->queued_frames(), 0);
