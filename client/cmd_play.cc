@@ -37,6 +37,7 @@ struct PlayArgs {
   std::optional<int64_t> frames;
   std::optional<double> seconds;
   bool wait = false;
+  uint32_t max_delay_ms = 0;
 };
 
 absl::StatusOr<v1::SubscribeRequest> BuildRequest(const PlayArgs& args) {
@@ -59,6 +60,7 @@ absl::StatusOr<v1::SubscribeRequest> BuildRequest(const PlayArgs& args) {
   request.set_target_bitrate_bps(args.rate_bps);
   request.set_delivery(args.decoded ? v1::DECODED : v1::ENCODED);
   request.set_wait_for_stream(args.wait);
+  request.set_max_delay_ms(args.max_delay_ms);
   if (!args.groups.empty()) {
     std::string error;
     std::optional<codec::GroupMask> mask =
@@ -257,6 +259,12 @@ void AddPlayCommand(CLI::App& app) {
   cmd->add_option("--seconds", args.seconds,
                   "Stop after S seconds (from subscribing)")
       ->excludes(frames);
+  cmd->add_option("--max-delay-ms", args.max_delay_ms,
+                  "Batched delivery: the server may hold a frame up to this "
+                  "many ms to send several per message (0: each at once; at "
+                  "most 1000)")
+      ->capture_default_str()
+      ->check(CLI::Range(0u, 1000u));
   cmd->add_flag("--wait", args.wait,
                 "Wait for the stream to appear instead of failing with "
                 "NOT_FOUND");

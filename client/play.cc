@@ -49,6 +49,8 @@ absl::Status Player::Consume(const v1::SubscribeResponse& response,
   switch (response.kind_case()) {
     case v1::SubscribeResponse::kPacket:
       return ConsumePacket(response.packet(), receive_time_us);
+    case v1::SubscribeResponse::kBatch:
+      return ConsumeBatch(response.batch(), receive_time_us);
     case v1::SubscribeResponse::kFrames:
       return ConsumeFrames(response.frames(), receive_time_us);
     case v1::SubscribeResponse::kGap:
@@ -128,23 +130,7 @@ absl::Status Player::ConsumePacket(const v1::Packet& packet,
   }
   const uint64_t first = packet.first_sequence();
   const uint64_t last = packet.last_sequence();
-  if (last < first) {
-    return absl::DataLossError(absl::StrCat("packet for frames ", first, "..",
-                                            last, " ends before it starts"));
-  }
-  if (first < next_sequence_) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("packet for frames ", first, "..", last,
-                     " goes backwards (expected frame ", next_sequence_, ")"));
-  }
-  if (first > next_sequence_) {
-    // Frames missing without a Gap message: the decoder's history is broken,
-    // so it restarts at the next intra packet.
-    ++window_.gaps;
-    ++totals_.gaps;
-    Skip(first - next_sequence_);
-    RETURN_IF_ERROR(ResetDecoder());
-  }
+  RETURN_IF_ERROR(CheckSequences(first, last));
   window_.bytes += static_cast<int64_t>(packet.data().size());
   totals_.bytes += static_cast<int64_t>(packet.data().size());
   next_sequence_ = last + 1;
@@ -178,6 +164,88 @@ absl::Status Player::ConsumePacket(const v1::Packet& packet,
   }
   for (uint64_t i = 0; i < count; ++i) {
     Deliver(first + i, scratch_.row(static_cast<Eigen::Index>(i)).data());
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Player::CheckSequences(uint64_t first, uint64_t last) {
+  if (last < first) {
+    return absl::DataLossError(absl::StrCat("packet for frames ", first, "..",
+                                            last, " ends before it starts"));
+  }
+  if (first < next_sequence_) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("packet for frames ", first, "..", last,
+                     " goes backwards (expected frame ", next_sequence_, ")"));
+  }
+  if (first > next_sequence_) {
+    // Frames missing without a Gap message: the decoder's history is broken,
+    // so it restarts at the next intra packet.
+    ++window_.gaps;
+    ++totals_.gaps;
+    Skip(first - next_sequence_);
+    RETURN_IF_ERROR(ResetDecoder());
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Player::ConsumeBatch(const v1::PacketBatch& batch,
+                                  int64_t receive_us) {
+  if (decoder_ == nullptr) {
+    return absl::InvalidArgumentError(
+        "the server sent a batch but no codec header in the start message");
+  }
+  const uint64_t first = batch.first_sequence();
+  const uint64_t last = batch.last_sequence();
+  const std::string& data = batch.data();
+  uint64_t total = 0;
+  for (uint32_t size : batch.sizes()) total += size;
+  if (total != data.size()) {
+    return absl::DataLossError(absl::StrCat(
+        "batch for frames ", first, "..", last, ": its packet sizes add up to ",
+        total, " bytes, its data is ", data.size()));
+  }
+  RETURN_IF_ERROR(CheckSequences(first, last));
+  window_.bytes += static_cast<int64_t>(data.size());
+  totals_.bytes += static_cast<int64_t>(data.size());
+  next_sequence_ = last + 1;
+  SampleLatency(batch.capture_time_us(), batch.server_time_us(), receive_us);
+
+  uint64_t sequence = first;
+  size_t offset = 0;
+  for (uint32_t size : batch.sizes()) {
+    const absl::Status decoded = decoder_->Decode(
+        absl::MakeConstSpan(
+            reinterpret_cast<const uint8_t*>(data.data()) + offset, size),
+        &scratch_);
+    offset += size;
+    if (!decoded.ok()) {
+      // As for a packet: these frames (here, the rest of the batch) are
+      // lost and the decoder resumes at an intra packet.
+      if (decoded.code() != absl::StatusCode::kFailedPrecondition) {
+        ++window_.decode_errors;
+        ++totals_.decode_errors;
+        if (first_decode_error_.empty()) {
+          first_decode_error_ =
+              absl::StrCat("batch for frames ", first, "..", last, ", frame ",
+                           sequence, ": ", decoded.ToString());
+        }
+      }
+      Skip(last + 1 - sequence);
+      return absl::OkStatus();
+    }
+    if (sequence + scratch_.rows() > last + 1) {
+      return absl::DataLossError(absl::StrCat("batch for frames ", first, "..",
+                                              last, " decoded to more frames"));
+    }
+    for (Eigen::Index i = 0; i < scratch_.rows(); ++i) {
+      Deliver(sequence++, scratch_.row(i).data());
+    }
+  }
+  if (sequence != last + 1) {
+    return absl::DataLossError(absl::StrCat("batch for frames ", first, "..",
+                                            last, " decoded to ",
+                                            sequence - first, " frames"));
   }
   return absl::OkStatus();
 }

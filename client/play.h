@@ -2,7 +2,9 @@
 // SubscribeResponse messages of one Subscribe call in order: the start
 // message (skeleton, tier, codec header), then codec packets (ENCODED
 // delivery, decoded here with codec::StreamDecoder) or decoded frames
-// (DECODED delivery), and gaps. It counts frames, skipped frames and bytes,
+// (DECODED delivery), packet batches (ENCODED with max_delay_ms: the packets
+// split by their sizes and decoded in turn), and gaps. It counts frames,
+// skipped frames and bytes,
 // samples the latency of every message, and keeps the frames (for a BVH
 // file) when asked to.
 //
@@ -68,7 +70,8 @@ class Player {
   // frame count disagrees with its sequence numbers. After an error the
   // Player should not be fed further. A packet the decoder cannot use (it
   // waits for an intra packet, or the packet is corrupt) is not an error:
-  // its frames count as skipped.
+  // its frames count as skipped (in a batch, it and the rest of the
+  // batch). DataLoss also when a batch's sizes do not add up to its data.
   absl::Status Consume(const v1::SubscribeResponse& response,
                        int64_t receive_time_us);
 
@@ -97,6 +100,10 @@ class Player {
  private:
   absl::Status Start(const v1::SubscriptionStart& start);
   absl::Status ConsumePacket(const v1::Packet& packet, int64_t receive_us);
+  absl::Status ConsumeBatch(const v1::PacketBatch& batch, int64_t receive_us);
+  // Checks a packet's (or batch's) sequence numbers against next_sequence_
+  // and counts the frames missed before it.
+  absl::Status CheckSequences(uint64_t first, uint64_t last);
   absl::Status ConsumeFrames(const v1::DecodedFrames& frames,
                              int64_t receive_us);
   void ConsumeGap(const v1::Gap& gap);
