@@ -46,6 +46,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <memory>
@@ -343,6 +344,7 @@ struct Options {
   std::string mocastd;
   std::string nats_server = "nats-server";
   std::string server_prefix;  // e.g. "valgrind --tool=callgrind"
+  bool callgrind_window = false;
   std::string output;
 };
 
@@ -366,6 +368,7 @@ struct Result {
   uint64_t skipped = 0;
   uint64_t errors = 0;
   double cpu_s_per_s = 0;
+  double client_cpu_s_per_s = 0;  // this process: publishers, subscribers
   double rss_mib = 0;
   double message_bytes_per_sub_s = 0;
   double tcp_bytes_per_sub_s = 0;
@@ -381,6 +384,10 @@ struct Result {
 struct Source {
   motion::Clip clip;
   std::vector<double> reference;
+  // nats-packet's payloads: the low-delay packet of each frame of the clip
+  // at the tier, from the second of two passes of one encoder (its rate
+  // control settled), so that publishing costs no encoding.
+  std::vector<std::string> packets;
   v1::StreamHeader header;  // without the stream name
 };
 
@@ -434,7 +441,7 @@ class MocastPublisher final
 
   bool WaitDone(absl::Duration timeout) {
     std::unique_lock<std::mutex> lock(mu_);
-    return cv_.wait_for(lock, absl::ToChronoSeconds(timeout),
+    return cv_.wait_for(lock, absl::ToChronoMilliseconds(timeout),
                         [this] { return done_; });
   }
   void Cancel() { context_.TryCancel(); }
@@ -494,6 +501,9 @@ class MocastSubscriber final
       case v1::SubscribeResponse::kPacket:
         OnPacket(response_.packet(), now, response_.ByteSizeLong());
         break;
+      case v1::SubscribeResponse::kBatch:
+        OnBatch(response_.batch(), now, response_.ByteSizeLong());
+        break;
       case v1::SubscribeResponse::kGap:
         counters_->Skip(response_.gap().frames_skipped());
         next_sequence_ = response_.gap().resume_sequence();
@@ -518,7 +528,7 @@ class MocastSubscriber final
   void Cancel() { context_.TryCancel(); }
   bool WaitDone(absl::Duration timeout) {
     std::unique_lock<std::mutex> lock(mu_);
-    return cv_.wait_for(lock, absl::ToChronoSeconds(timeout),
+    return cv_.wait_for(lock, absl::ToChronoMilliseconds(timeout),
                         [this] { return done_; });
   }
   std::string error() {
@@ -534,6 +544,25 @@ class MocastSubscriber final
     next_sequence_ = packet.last_sequence() + 1;
     counters_->Add(packet.last_sequence() - packet.first_sequence() + 1, bytes,
                    now - packet.capture_time_us());
+  }
+
+  // A batch: one latency sample per frame, the capture times between its
+  // first and last frame's taken as evenly spaced.
+  void OnBatch(const v1::PacketBatch& batch, int64_t now, size_t bytes) {
+    if (batch.first_sequence() > next_sequence_) {
+      counters_->Skip(batch.first_sequence() - next_sequence_);
+    }
+    next_sequence_ = batch.last_sequence() + 1;
+    const uint64_t frames = batch.last_sequence() - batch.first_sequence() + 1;
+    const int64_t first = batch.first_capture_time_us();
+    const int64_t span = batch.capture_time_us() - first;
+    for (uint64_t i = 0; i < frames; ++i) {
+      const int64_t capture = frames > 1
+                                  ? first + span * static_cast<int64_t>(i) /
+                                                static_cast<int64_t>(frames - 1)
+                                  : batch.capture_time_us();
+      counters_->Add(1, i == 0 ? bytes : 0, now - capture);
+    }
   }
 
   v1::SubscribeRequest request_;
@@ -640,12 +669,21 @@ class Runner {
     const Clock::time_point start = Clock::now();
     ProcSample before;
     uint64_t tcp_before = 0;
+    ProcSample client_before;
     Clock::time_point measure_start;
     for (int64_t t = 0; t < ticks; ++t) {
       std::this_thread::sleep_until(start + t * period);
       if (t == warmup_ticks) {
         counters->StartMeasuring();
+        if (options_.callgrind_window) {
+          // Only the measured window in the profile: zero it now, dump it
+          // at the end.
+          std::system(
+              absl::StrCat("callgrind_control -z ", server, " > /dev/null")
+                  .c_str());
+        }
         before = SampleProc(server);
+        client_before = SampleProc(getpid());
         tcp_before = TcpBytesReceived();
         measure_start = Clock::now();
       }
@@ -667,7 +705,12 @@ class Runner {
     const double elapsed =
         std::chrono::duration<double>(Clock::now() - measure_start).count();
     const ProcSample after = SampleProc(server);
+    if (options_.callgrind_window) {
+      std::system(absl::StrCat("callgrind_control -d ", server, " > /dev/null")
+                      .c_str());
+    }
     const uint64_t tcp_after = TcpBytesReceived();
+    const ProcSample client_after = SampleProc(getpid());
     const int subs = std::max(1, r->shape.subscribers());
     r->ok = true;
     r->seconds = elapsed;
@@ -678,6 +721,8 @@ class Runner {
     r->skipped = counters->skipped.load();
     r->errors = counters->errors.load();
     r->cpu_s_per_s = (after.cpu_s - before.cpu_s) / elapsed;
+    r->client_cpu_s_per_s =
+        (client_after.cpu_s - client_before.cpu_s) / elapsed;
     r->rss_mib = after.rss_bytes / 1048576.0;
     r->message_bytes_per_sub_s =
         counters->message_bytes.load() / elapsed / subs;
@@ -731,9 +776,7 @@ class Runner {
         request.set_delivery(v1::ENCODED);
         request.set_wait_for_stream(true);
         if (system == System::kMocastBatched) {
-          request.GetReflection()->SetUInt32(
-              &request,
-              request.GetDescriptor()->FindFieldByName("max_delay_ms"),
+          request.set_max_delay_ms(
               static_cast<uint32_t>(options_.max_delay_ms));
         }
         const size_t c = 1 + subscribers.size() % options_.connections;
@@ -746,17 +789,26 @@ class Runner {
            publishers[p]->Push(source_.clip.frames.row(row).data(), channels,
                                sequence, capture);
          });
+    // Teardown, bounded as a whole: the publishers half-close and get 20 s
+    // to finish, then are cancelled; the subscribers are cancelled at once.
     for (auto& s : subscribers) s->Cancel();
     for (auto& p : publishers) p->Close();
+    const absl::Time deadline = absl::Now() + absl::Seconds(20);
     bool clean = true;
     for (auto& p : publishers) {
-      if (!p->WaitDone(absl::Seconds(20))) {
+      if (!p->WaitDone(
+              std::max(absl::ZeroDuration(), deadline - absl::Now()))) {
         p->Cancel();
-        clean = clean && p->WaitDone(absl::Seconds(10));
       }
     }
+    const absl::Time last = absl::Now() + absl::Seconds(20);
+    for (auto& p : publishers) {
+      clean = p->WaitDone(std::max(absl::ZeroDuration(), last - absl::Now())) &&
+              clean;
+    }
     for (auto& s : subscribers) {
-      clean = clean && s->WaitDone(absl::Seconds(20));
+      clean = s->WaitDone(std::max(absl::ZeroDuration(), last - absl::Now())) &&
+              clean;
     }
     for (auto& s : subscribers) {
       if (const std::string e = s->error(); !e.empty()) {
@@ -816,40 +868,20 @@ class Runner {
     for (natsConnection* nc : conns) natsConnection_FlushTimeout(nc, 10000);
 
     const int channels = source_.clip.num_channels();
-    std::vector<std::unique_ptr<codec::StreamEncoder>> encoders;
-    if (system == System::kNatsPacket) {
-      codec::EncoderConfig config;
-      config.mode = codec::CodecMode::kLowDelay;
-      config.target_bps = options_.tier_bps;
-      config.reference_pose = source_.reference;
-      for (int p = 0; p < shape.publishers; ++p) {
-        encoders.push_back(*codec::StreamEncoder::Create(
-            source_.clip.skeleton, source_.clip.sample_rate_hz, config));
-      }
-    }
     std::string message;
-    std::vector<codec::EncodedPacket> packets;
     Pace(shape.publishers, seconds, server->pid(), &counters, r,
          [&](int p, int row, uint64_t sequence, int64_t capture) {
            message.resize(kMetaBytes);
            std::memcpy(message.data(), &sequence, 8);
            std::memcpy(message.data() + 8, &capture, 8);
-           const double* values = source_.clip.frames.row(row).data();
            if (system == System::kNatsRaw) {
+             const double* values = source_.clip.frames.row(row).data();
              for (int c = 0; c < channels; ++c) {
                const float v = static_cast<float>(values[c]);
                message.append(reinterpret_cast<const char*>(&v), 4);
              }
            } else {
-             packets.clear();
-             if (!encoders[p]
-                      ->Encode(absl::MakeConstSpan(values, channels), &packets)
-                      .ok()) {
-               counters.errors.fetch_add(1);
-             }
-             for (const codec::EncodedPacket& packet : packets) {
-               message.append(packet.packet.bytes);
-             }
+             message.append(source_.packets[row]);
            }
            natsConnection_Publish(pub_conn, absl::StrCat("load.", p).c_str(),
                                   message.data(),
@@ -883,23 +915,22 @@ std::string Ms(double ms) {
 std::string Table(const std::vector<Result>& results) {
   std::string out = absl::StrFormat(
       "| %-11s | %-7s | %6s | %10s | %7s | %7s | %8s | %7s | %6s | %7s | %8s "
-      "| %9s | %9s |\n",
+      "| %8s | %9s | %9s |\n",
       "system", "shape", "subs", "frames/s", "of %", "p50 ms", "p99 ms",
-      "max ms", "skip", "cpu s/s", "rss MiB", "msg B/s/sub", "tcp B/s/sub");
-  out +=
-      "|-------------|---------|--------|------------|---------|---------|--"
-      "--------|---------|--------|---------|----------|-------------|-----"
-      "--------|\n";
+      "max ms", "skip", "cpu s/s", "load cpu", "rss MiB", "msg B/s/sub",
+      "tcp B/s/sub");
+  out += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Result& r : results) {
     out += absl::StrFormat(
         "| %-11s | %-7s | %6d | %10.0f | %7.1f | %7s | %8s | %7s | %6d | "
-        "%7.2f | %8.1f | %11.1f | %11.1f |\n",
+        "%7.2f | %8.2f | %8.1f | %11.1f | %11.1f |\n",
         SystemName(r.system), r.shape.label(), r.shape.subscribers(),
         r.frames_per_s,
         r.expected_per_s > 0 ? 100.0 * r.frames_per_s / r.expected_per_s : 0,
         Ms(r.p50_ms), Ms(r.p99_ms), Ms(r.max_ms),
-        static_cast<int>(r.skipped + r.errors), r.cpu_s_per_s, r.rss_mib,
-        r.message_bytes_per_sub_s, r.tcp_bytes_per_sub_s);
+        static_cast<int>(r.skipped + r.errors), r.cpu_s_per_s,
+        r.client_cpu_s_per_s, r.rss_mib, r.message_bytes_per_sub_s,
+        r.tcp_bytes_per_sub_s);
   }
   return out;
 }
@@ -999,6 +1030,9 @@ int Main(int argc, char** argv) {
   app.add_option("--server-prefix", o.server_prefix,
                  "Command put before the servers' (e.g. valgrind "
                  "--tool=callgrind)");
+  app.add_flag("--callgrind-window", o.callgrind_window,
+               "With a callgrind --server-prefix: zero the server's counts "
+               "when measuring starts and dump them when it ends");
   app.add_option("--output", o.output,
                  "Markdown file of the results (empty: "
                  "none)")
@@ -1020,6 +1054,38 @@ int Main(int argc, char** argv) {
   description.sample_rate_hz = source.clip.sample_rate_hz;
   description.reference_pose = source.reference;
   source.header = proto::StreamHeaderToProto(description);
+  {
+    codec::EncoderConfig config;
+    config.mode = codec::CodecMode::kLowDelay;
+    config.target_bps = o.tier_bps;
+    config.reference_pose = source.reference;
+    absl::StatusOr<std::unique_ptr<codec::StreamEncoder>> encoder =
+        codec::StreamEncoder::Create(source.clip.skeleton,
+                                     source.clip.sample_rate_hz, config);
+    if (!encoder.ok()) {
+      std::fprintf(stderr, "load: %s\n", encoder.status().ToString().c_str());
+      return 1;
+    }
+    std::vector<codec::EncodedPacket> packets;
+    const int rows = source.clip.num_frames();
+    const int channels = source.clip.num_channels();
+    source.packets.resize(rows);
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int row = 0; row < rows; ++row) {
+        packets.clear();
+        if (!(*encoder)
+                 ->Encode(absl::MakeConstSpan(
+                              source.clip.frames.row(row).data(), channels),
+                          &packets)
+                 .ok() ||
+            packets.size() != 1) {
+          std::fprintf(stderr, "load: encoding the clip failed\n");
+          return 1;
+        }
+        source.packets[row] = packets[0].packet.bytes;
+      }
+    }
+  }
 
   std::vector<System> systems;
   for (absl::string_view name : absl::StrSplit(o.systems, ',')) {
@@ -1036,15 +1102,6 @@ int Main(int argc, char** argv) {
                    std::string(name).c_str());
       return 1;
     }
-  }
-  if (std::find(systems.begin(), systems.end(), System::kMocastBatched) !=
-          systems.end() &&
-      v1::SubscribeRequest::descriptor()->FindFieldByName("max_delay_ms") ==
-          nullptr) {
-    std::fprintf(
-        stderr, "load: this mocast has no max_delay_ms: mocast-b50 left out\n");
-    systems.erase(
-        std::find(systems.begin(), systems.end(), System::kMocastBatched));
   }
   std::vector<Shape> shapes;
   for (absl::string_view text :
