@@ -65,15 +65,23 @@ grpc::ServerReadReactor<v1::PublishRequest>* MotionService::Publish(
   return new PublishReactor(hub_, context, response, *std::move(auth));
 }
 
-grpc::ServerWriteReactor<v1::SubscribeResponse>* MotionService::Subscribe(
-    grpc::CallbackServerContext* context, const v1::SubscribeRequest* request) {
-  absl::StatusOr<std::unique_ptr<CallAuth>> auth =
-      Admit(context, Role::kSubscribe, request->stream());
-  if (!auth.ok()) {
-    return new RefusedReactor<grpc::ServerWriteReactor<v1::SubscribeResponse>>(
-        auth.status());
+grpc::ServerWriteReactor<grpc::ByteBuffer>* MotionService::Subscribe(
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* serialized) {
+  // A raw method (its responses are serialized once per packet and shared:
+  // server/wire_convert.h), so the request is parsed here.
+  using Refused = RefusedReactor<grpc::ServerWriteReactor<grpc::ByteBuffer>>;
+  v1::SubscribeRequest request;
+  grpc::ByteBuffer buffer(*serialized);  // shares the slices
+  if (!grpc::SerializationTraits<v1::SubscribeRequest>::Deserialize(&buffer,
+                                                                    &request)
+           .ok()) {
+    return new Refused(
+        absl::InvalidArgumentError("the SubscribeRequest does not parse"));
   }
-  return new SubscribeReactor(hub_, *request, *std::move(auth));
+  absl::StatusOr<std::unique_ptr<CallAuth>> auth =
+      Admit(context, Role::kSubscribe, request.stream());
+  if (!auth.ok()) return new Refused(auth.status());
+  return new SubscribeReactor(hub_, request, *std::move(auth));
 }
 
 grpc::ServerUnaryReactor* MotionService::ListStreams(

@@ -23,7 +23,10 @@
 
 namespace mocast::server {
 
-class MotionService final : public v1::MotionService::CallbackService {
+// Subscribe is raw: its reactor writes pre-serialized responses.
+class MotionService final
+    : public v1::MotionService::WithRawCallbackMethod_Subscribe<
+          v1::MotionService::CallbackService> {
  public:
   // `authorizer` null: every call is let in.
   MotionService(StreamHub* hub, StatsTicker* ticker,
@@ -34,9 +37,9 @@ class MotionService final : public v1::MotionService::CallbackService {
       grpc::CallbackServerContext* context,
       v1::PublishResponse* response) override;
 
-  grpc::ServerWriteReactor<v1::SubscribeResponse>* Subscribe(
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* Subscribe(
       grpc::CallbackServerContext* context,
-      const v1::SubscribeRequest* request) override;
+      const grpc::ByteBuffer* request) override;
 
   grpc::ServerUnaryReactor* ListStreams(
       grpc::CallbackServerContext* context,

@@ -30,10 +30,11 @@ SubscribeReactor::SubscribeReactor(StreamHub* hub,
 }
 
 size_t SubscribeReactor::WriteMessage(const OutboundMessage& message) {
-  MessageToProto(message, format_, &response_);
-  const size_t bytes = response_.ByteSizeLong();
+  grpc::Slice bytes = SerializedMessage(message, format_);
+  const size_t size = bytes.size();
+  response_ = grpc::ByteBuffer(&bytes, 1);
   StartWrite(&response_);
-  return bytes;
+  return size;
 }
 
 void SubscribeReactor::FinishCall(const absl::Status& status) {

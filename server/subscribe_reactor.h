@@ -4,6 +4,11 @@
 // thread or from OnWriteDone, at most one at a time. With a CallAuth, a
 // reload that withdraws the token's right aborts the subscription.
 //
+// The call is raw (MotionService serves Subscribe with ByteBuffers): the
+// reactor parses the request and writes each SubscribeResponse already
+// serialized, a packet's bytes shared by all its subscribers
+// (SerializedMessage, server/wire_convert.h). The wire is the .proto's.
+//
 // Deletes itself in OnDone().
 #ifndef MOCAST_SERVER_SUBSCRIBE_REACTOR_H_
 #define MOCAST_SERVER_SUBSCRIBE_REACTOR_H_
@@ -22,7 +27,7 @@
 namespace mocast::server {
 
 class SubscribeReactor final
-    : public grpc::ServerWriteReactor<v1::SubscribeResponse>,
+    : public grpc::ServerWriteReactor<grpc::ByteBuffer>,
       public SubscriberSink {
  public:
   // `hub` outlives the call; `auth` null: auth is off.
@@ -40,7 +45,7 @@ class SubscribeReactor final
  private:
   std::shared_ptr<Subscriber> subscriber_;  // null if the request was bad
   DeliveryFormat format_ = DeliveryFormat::kEncoded;
-  v1::SubscribeResponse response_;  // the write in flight
+  grpc::ByteBuffer response_;  // the write in flight
   const std::unique_ptr<CallAuth> auth_;
 };
 
