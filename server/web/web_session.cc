@@ -223,6 +223,31 @@ size_t WebSession::WriteMessage(const OutboundMessage& message) {
       outgoing.opcode = MG_WEBSOCKET_OPCODE_BINARY;
       outgoing.payload = EncodeFramesMessage(*message.packet);
       break;
+    case OutboundMessage::Kind::kBatch: {
+      // Sessions ask for no batching; should a batch come, its frames go
+      // as one frames message.
+      OutboundPacket merged;
+      int rows = 0;
+      for (const auto& packet : message.batch) rows += packet->num_frames();
+      if (!message.batch.empty()) {
+        merged.frames.resize(rows, message.batch.front()->frames.cols());
+        merged.server_time_us = message.batch_time_us;
+      }
+      int row = 0;
+      for (const auto& packet : message.batch) {
+        merged.frames.middleRows(row, packet->num_frames()) = packet->frames;
+        row += packet->num_frames();
+        merged.sequences.insert(merged.sequences.end(),
+                                packet->sequences.begin(),
+                                packet->sequences.end());
+        merged.capture_times_us.insert(merged.capture_times_us.end(),
+                                       packet->capture_times_us.begin(),
+                                       packet->capture_times_us.end());
+      }
+      outgoing.opcode = MG_WEBSOCKET_OPCODE_BINARY;
+      outgoing.payload = EncodeFramesMessage(merged);
+      break;
+    }
   }
   const size_t bytes =
       outgoing.payload.size() + FrameHeaderBytes(outgoing.payload.size());
