@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "CLI/CLI.hpp"
+#include "absl/time/time.h"
 #include "server/mocast_server.h"
 #include "server/server_config.h"
 
@@ -17,7 +18,8 @@ int main(int argc, char** argv) {
       "tiers, fans the packets out to subscribers and measures their "
       "quality (PSNR, VPSNR), reported by GetStreamStats, WatchStats and "
       "the Prometheus endpoint. gRPC health checking and reflection are "
-      "enabled. SIGINT or SIGTERM stops it: subscribers get UNAVAILABLE."};
+      "enabled. SIGINT or SIGTERM stops it: subscribers get UNAVAILABLE "
+      "after their queued frames, within --shutdown-grace."};
   mocast::server::AddServerFlags(&app, &config);
   CLI11_PARSE(app, argc, argv);
 
@@ -45,6 +47,6 @@ int main(int argc, char** argv) {
   sigwait(&signals, &signal_number);
   std::printf("mocastd: signal %d, shutting down\n", signal_number);
   std::fflush(stdout);
-  (*server)->Shutdown();
+  (*server)->Shutdown(absl::Seconds(config.shutdown_grace_s));
   return 0;
 }

@@ -151,10 +151,20 @@ std::vector<MetricFamily> MetricsExporter::Collect() const {
     latency.metric.push_back(std::move(histogram));
   }
 
+  MetricFamily rejected =
+      Family("mocast_rejected_total",
+             "Calls and messages the server refused, by reason (a limit of "
+             "server/limits.h, \"malformed\", or an auth failure).",
+             MetricType::Counter);
+  for (const auto& [reason, count] : hub_->rejections().Snapshot()) {
+    AddCounter(&rejected, {{"reason", std::string(reason)}},
+               static_cast<double>(count));
+  }
+
   std::vector<MetricFamily> families;
   for (MetricFamily* family :
        {&streams, &ingested, &subscribers, &packets, &bytes, &skipped, &target,
-        &measured, &unreachable, &psnr, &vpsnr, &latency}) {
+        &measured, &unreachable, &psnr, &vpsnr, &latency, &rejected}) {
     families.push_back(std::move(*family));
   }
   return families;

@@ -18,6 +18,8 @@
 //   mocast_psnr_decibels{stream,tier,group}          gauge, last window
 //   mocast_vpsnr_decibels{stream,tier,group}         gauge, last window
 //   mocast_ingest_to_send_latency_seconds{stream}    histogram
+//   mocast_rejected_total{reason}                    counter, every reason
+//                                                    of kRejectionReasons
 // A PSNR that is not defined yet (no DOF has moved) is left out; an exact
 // reconstruction is +Inf.
 //

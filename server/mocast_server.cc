@@ -1,5 +1,6 @@
 #include "server/mocast_server.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -9,6 +10,27 @@
 #include "motion/status_macros.h"
 
 namespace mocast::server {
+
+namespace {
+
+// The transport's share of the limits (server/limits.h).
+void AddLimitArgs(const Limits& limits, grpc::ServerBuilder* builder) {
+  auto ms = [](double s) { return static_cast<int>(s * 1000); };
+  builder->SetMaxReceiveMessageSize(limits.max_message_bytes);
+  builder->AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
+                              ms(limits.keepalive_time_s));
+  builder->AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
+                              ms(limits.keepalive_timeout_s));
+  builder->AddChannelArgument(
+      GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS,
+      ms(limits.min_ping_interval_s));
+  builder->AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS,
+                              ms(limits.max_connection_idle_s));
+  builder->AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS,
+                              limits.max_calls_per_connection);
+}
+
+}  // namespace
 
 std::string ListenHost(const std::string& address) {
   const size_t colon = address.rfind(':');
@@ -37,6 +59,7 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
+  AddLimitArgs(config.hub.limits, &builder);
   builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(),
                            &server->port_);
   builder.RegisterService(server->service_.get());
@@ -52,6 +75,12 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
     health->SetServingStatus(true);
   }
   server->ticker_->Start();
+  const double idle_s = config.hub.limits.publisher_idle_timeout_s;
+  if (idle_s > 0) {
+    server->idle_reaper_ = std::make_unique<IdleReaper>(
+        server->hub_.get(),
+        std::min(absl::Seconds(1), absl::Seconds(idle_s) / 4));
+  }
   return server;
 }
 
@@ -77,6 +106,7 @@ void MocastServer::Shutdown(absl::Duration grace) {
   // batch is refused.
   if (hub_ != nullptr) hub_->Shutdown();
   if (ticker_ != nullptr) ticker_->Stop();
+  if (idle_reaper_ != nullptr) idle_reaper_->Stop();
   if (server_ != nullptr) {
     server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
     server_->Wait();

@@ -17,6 +17,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
+#include "server/idle_reaper.h"
 #include "server/metrics_exporter.h"
 #include "server/motion_service.h"
 #include "server/server_config.h"
@@ -57,6 +58,7 @@ class MocastServer {
 
   std::unique_ptr<StreamHub> hub_;
   std::unique_ptr<StatsTicker> ticker_;
+  std::unique_ptr<IdleReaper> idle_reaper_;
   std::unique_ptr<MotionService> service_;
   std::shared_ptr<MetricsExporter> exporter_;
   std::unique_ptr<MetricsEndpoint> metrics_;

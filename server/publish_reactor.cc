@@ -13,7 +13,14 @@ namespace mocast::server {
 PublishReactor::PublishReactor(StreamHub* hub,
                                grpc::CallbackServerContext* context,
                                v1::PublishResponse* response)
-    : hub_(hub), context_(context), response_(response) {
+    : hub_(hub),
+      context_(context),
+      response_(response),
+      gate_(std::make_shared<Gate>()) {
+  {
+    absl::MutexLock lock(&gate_->mu);
+    gate_->reactor = this;
+  }
   StartRead(&request_);
 }
 
@@ -37,39 +44,124 @@ void PublishReactor::OnReadDone(bool ok) {
     End(status);
     return;
   }
-  StartRead(&request_);
+  // Under the gate, so that the stream's end cannot Finish() between the
+  // check and the read.
+  absl::MutexLock lock(&gate_->mu);
+  if (!gate_->finished) StartRead(&request_);
+}
+
+absl::Status PublishReactor::CheckHeader(const v1::StreamHeader& header) {
+  int channels = 0;
+  for (const v1::Joint& joint : header.skeleton().joints()) {
+    channels += joint.channels_size();
+  }
+  return hub_->CheckSkeletonSize(header.stream(),
+                                 header.skeleton().joints_size(), channels);
+}
+
+absl::Status PublishReactor::CheckBatch(const v1::FrameBatch& batch) {
+  const Limits& limits = hub_->options().limits;
+  const int frames = batch.frames_size();
+  if (frames > limits.max_frames_per_batch) {
+    return hub_->rejections().Reject(
+        "frames_per_batch",
+        absl::ResourceExhaustedError(absl::StrCat(
+            "stream \"", stream_->name(), "\": a batch of ", frames,
+            " frames, more than the limit of ", limits.max_frames_per_batch,
+            " (--max-frames-per-batch)")));
+  }
+  if (!rate_limiter_->Admit(frames, FrameRateLimiter::Clock::now())) {
+    const double rate = stream_->description()->sample_rate_hz;
+    return hub_->rejections().Reject(
+        "frame_rate",
+        absl::ResourceExhaustedError(absl::StrCat(
+            "stream \"", stream_->name(), "\": frames faster than ",
+            limits.max_rate_factor, " times the declared ", rate,
+            " Hz after a burst of ", limits.rate_burst_s,
+            " s, the rate limit (--max-rate-factor, --rate-burst)")));
+  }
+  return absl::OkStatus();
 }
 
 absl::Status PublishReactor::Handle() {
   if (stream_ == nullptr) {
     if (!request_.has_header()) {
-      return absl::InvalidArgumentError(
-          "the first publish message must be the stream header");
+      return hub_->rejections().Reject(
+          "malformed", absl::InvalidArgumentError(
+                           "the first publish message must be the stream "
+                           "header"));
     }
-    ASSIGN_OR_RETURN(proto::StreamDescription description,
-                     proto::StreamHeaderFromProto(request_.header()));
-    ASSIGN_OR_RETURN(stream_, hub_->CreateStream(std::move(description)));
+    RETURN_IF_ERROR(CheckHeader(request_.header()));
+    absl::StatusOr<proto::StreamDescription> description =
+        proto::StreamHeaderFromProto(request_.header());
+    if (!description.ok()) {
+      return hub_->rejections().Reject("malformed", description.status());
+    }
+    std::weak_ptr<Gate> gate = gate_;
+    ASSIGN_OR_RETURN(stream_, hub_->CreateStream(
+                                  *std::move(description),
+                                  [gate](const absl::Status& status) {
+                                    if (std::shared_ptr<Gate> g = gate.lock()) {
+                                      FinishOnce(g.get(), status);
+                                    }
+                                  }));
+    const Limits& limits = hub_->options().limits;
+    rate_limiter_.emplace(stream_->description()->sample_rate_hz,
+                          limits.max_rate_factor, limits.rate_burst_s,
+                          FrameRateLimiter::Clock::now());
     return absl::OkStatus();
   }
   if (!request_.has_frames()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "stream \"", stream_->name(),
-        "\": after the header, every publish message must be a frame batch"));
+    return hub_->rejections().Reject(
+        "malformed",
+        absl::InvalidArgumentError(absl::StrCat(
+            "stream \"", stream_->name(),
+            "\": after the header, every publish message must be a frame "
+            "batch")));
   }
-  RETURN_IF_ERROR(FrameBatchFromProto(
-      request_.frames(), stream_->description()->skeleton.num_channels(),
-      &batch_));
-  RETURN_IF_ERROR(stream_->Ingest(batch_));
-  frames_accepted_ += static_cast<uint64_t>(batch_.num_frames());
+  RETURN_IF_ERROR(CheckBatch(request_.frames()));
+  if (absl::Status status = FrameBatchFromProto(
+          request_.frames(), stream_->description()->skeleton.num_channels(),
+          &batch_);
+      !status.ok()) {
+    return hub_->rejections().Reject("malformed", status);
+  }
+  if (absl::Status status = stream_->Ingest(batch_); !status.ok()) {
+    if (absl::IsInvalidArgument(status)) hub_->rejections().Count("malformed");
+    return status;
+  }
+  frames_accepted_.fetch_add(static_cast<uint64_t>(batch_.num_frames()));
   return absl::OkStatus();
 }
 
 void PublishReactor::End(const absl::Status& status) {
+  // Ends the stream first: its end callback may finish the call with the
+  // stream's own status when the hub ended it.
   if (stream_ != nullptr) hub_->EndStream(stream_, status);
-  response_->set_frames_accepted(frames_accepted_);
-  Finish(ToGrpcStatus(status));
+  FinishOnce(gate_.get(), status);
 }
 
-void PublishReactor::OnDone() { delete this; }
+void PublishReactor::FinishOnce(Gate* gate, const absl::Status& status) {
+  PublishReactor* reactor;
+  {
+    absl::MutexLock lock(&gate->mu);
+    if (gate->finished) return;
+    gate->finished = true;
+    reactor = gate->reactor;
+  }
+  // Without the lock: from a thread outside gRPC, Finish() may run the
+  // call's pending reactions before it returns. The reactor lives until
+  // OnDone(), which comes after Finish().
+  reactor->response_->set_frames_accepted(reactor->frames_accepted_.load());
+  reactor->Finish(ToGrpcStatus(status));
+}
+
+void PublishReactor::OnDone() {
+  {
+    absl::MutexLock lock(&gate_->mu);
+    gate_->reactor = nullptr;
+  }
+  delete this;
+}
 
 }  // namespace mocast::server

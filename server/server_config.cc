@@ -7,9 +7,14 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "motion/status_macros.h"
 #include "server/metrics_exporter.h"
 
 namespace mocast::server {
+namespace {
+absl::Status ValidateLimits(const ServerConfig& config);
+void AddLimitFlags(CLI::App* app, ServerConfig* config);
+}  // namespace
 
 absl::StatusOr<std::vector<double>> ParseTierList(absl::string_view text) {
   std::vector<double> tiers;
@@ -66,7 +71,7 @@ absl::Status ValidateServerConfig(const ServerConfig& config) {
     return absl::InvalidArgumentError(
         "--quality-window must be a positive number of seconds");
   }
-  return absl::OkStatus();
+  return ValidateLimits(config);
 }
 
 void AddServerFlags(CLI::App* app, ServerConfig* config) {
@@ -119,6 +124,119 @@ void AddServerFlags(CLI::App* app, ServerConfig* config) {
                   "Seconds of the sliding window of the quality measures "
                   "and the measured rate")
       ->capture_default_str();
+  AddLimitFlags(app, config);
 }
 
+// ---- Limits (server/limits.h) and the shutdown grace ----
+namespace {
+
+// Bounds what a duration flag may be, so that its milliseconds fit an int.
+constexpr double kMaxSeconds = 86400.0;
+
+absl::Status SecondsIn(const char* flag, double value, double least,
+                       bool zero_allowed) {
+  if ((zero_allowed && value == 0) ||
+      (value >= least && value <= kMaxSeconds)) {
+    return absl::OkStatus();
+  }
+  return absl::InvalidArgumentError(absl::StrCat(
+      flag, " must be ", zero_allowed ? "0 or " : "",
+      "a number of seconds in [", least, ", ", kMaxSeconds, "], got ", value));
+}
+
+absl::Status CountIn(const char* flag, int value, int least, int most) {
+  if (value >= least && value <= most) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrCat(flag, " must be in [", least, ", ", most, "], got ", value));
+}
+
+absl::Status ValidateLimits(const ServerConfig& config) {
+  const Limits& l = config.hub.limits;
+  RETURN_IF_ERROR(CountIn("--max-subscribers-per-stream",
+                          l.max_subscribers_per_stream, 1, 1 << 20));
+  RETURN_IF_ERROR(CountIn("--max-subscribers", l.max_subscribers, 1, 1 << 20));
+  RETURN_IF_ERROR(
+      CountIn("--max-channels", l.max_channels, 1, motion::kMaxChannels));
+  RETURN_IF_ERROR(CountIn("--max-joints", l.max_joints, 1, motion::kMaxJoints));
+  RETURN_IF_ERROR(
+      CountIn("--max-frames-per-batch", l.max_frames_per_batch, 1, 1 << 20));
+  RETURN_IF_ERROR(
+      CountIn("--max-message-bytes", l.max_message_bytes, 1024, 64 << 20));
+  RETURN_IF_ERROR(CountIn("--max-calls-per-connection",
+                          l.max_calls_per_connection, 1, 1 << 16));
+  if (!(l.max_rate_factor == 0 ||
+        (l.max_rate_factor >= 1 && l.max_rate_factor <= 1000))) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--max-rate-factor must be 0 (no limit) or in [1, 1000], got ",
+        l.max_rate_factor));
+  }
+  RETURN_IF_ERROR(SecondsIn("--rate-burst", l.rate_burst_s, 0.001, false));
+  RETURN_IF_ERROR(SecondsIn("--publisher-idle-timeout",
+                            l.publisher_idle_timeout_s, 0.1, true));
+  RETURN_IF_ERROR(SecondsIn("--keepalive-time", l.keepalive_time_s, 1, false));
+  RETURN_IF_ERROR(
+      SecondsIn("--keepalive-timeout", l.keepalive_timeout_s, 1, false));
+  RETURN_IF_ERROR(
+      SecondsIn("--min-ping-interval", l.min_ping_interval_s, 0.001, false));
+  RETURN_IF_ERROR(
+      SecondsIn("--max-connection-idle", l.max_connection_idle_s, 0.1, false));
+  return SecondsIn("--shutdown-grace", config.shutdown_grace_s, 0, false);
+}
+
+void AddLimitFlags(CLI::App* app, ServerConfig* config) {
+  Limits& l = config->hub.limits;
+  app->add_option("--max-subscribers-per-stream", l.max_subscribers_per_stream,
+                  "Most subscribers of one stream")
+      ->capture_default_str();
+  app->add_option("--max-subscribers", l.max_subscribers,
+                  "Most subscribers of the server, waiting ones included")
+      ->capture_default_str();
+  app->add_option("--max-channels", l.max_channels,
+                  "Most channels (DOFs) of a stream's skeleton")
+      ->capture_default_str();
+  app->add_option("--max-joints", l.max_joints,
+                  "Most joints of a stream's skeleton")
+      ->capture_default_str();
+  app->add_option("--max-frames-per-batch", l.max_frames_per_batch,
+                  "Most frames of one publish batch")
+      ->capture_default_str();
+  app->add_option("--max-message-bytes", l.max_message_bytes,
+                  "Largest message the server receives, bytes")
+      ->capture_default_str();
+  app->add_option("--max-rate-factor", l.max_rate_factor,
+                  "A publisher sends at most this many times its declared "
+                  "sample rate, after a burst (0: no limit)")
+      ->capture_default_str();
+  app->add_option("--rate-burst", l.rate_burst_s,
+                  "Seconds of stream time a publisher may send at once "
+                  "beyond --max-rate-factor")
+      ->capture_default_str();
+  app->add_option("--publisher-idle-timeout", l.publisher_idle_timeout_s,
+                  "Seconds without a frame after which a stream ends "
+                  "(0: never)")
+      ->capture_default_str();
+  app->add_option("--keepalive-time", l.keepalive_time_s,
+                  "Seconds between the server's pings on a connection")
+      ->capture_default_str();
+  app->add_option("--keepalive-timeout", l.keepalive_timeout_s,
+                  "Seconds a ping may go unanswered before the connection "
+                  "is closed")
+      ->capture_default_str();
+  app->add_option("--min-ping-interval", l.min_ping_interval_s,
+                  "Least seconds between a client's pings without data; "
+                  "more frequent ones close its connection")
+      ->capture_default_str();
+  app->add_option("--max-connection-idle", l.max_connection_idle_s,
+                  "Seconds a connection without calls stays open")
+      ->capture_default_str();
+  app->add_option("--max-calls-per-connection", l.max_calls_per_connection,
+                  "Most concurrent calls of one connection")
+      ->capture_default_str();
+  app->add_option("--shutdown-grace", config->shutdown_grace_s,
+                  "Seconds open calls get to end on SIGTERM or SIGINT before "
+                  "they are cancelled")
+      ->capture_default_str();
+}
+
+}  // namespace
 }  // namespace mocast::server

@@ -20,6 +20,9 @@ struct ServerConfig {
   // Prometheus endpoint address (path /metrics); empty: none.
   std::string metrics_listen = "127.0.0.1:9464";
   HubOptions hub;
+  // --shutdown-grace: on SIGTERM, how long open calls may take to end before
+  // they are cancelled.
+  double shutdown_grace_s = 10.0;
 };
 
 // Parses "1000,4000,16000" (bit/s). InvalidArgument for an empty list or an

@@ -21,7 +21,8 @@ codec::GroupMask SkeletonGroups(const motion::Skeleton& skeleton) {
 }  // namespace
 
 absl::StatusOr<std::shared_ptr<Stream>> Stream::Create(
-    proto::StreamDescription description, const StreamOptions& options) {
+    proto::StreamDescription description, const StreamOptions& options,
+    EndCallback on_end) {
   std::vector<double> ladder = description.tier_bitrates_bps.empty()
                                    ? options.default_tiers_bps
                                    : description.tier_bitrates_bps;
@@ -31,13 +32,15 @@ absl::StatusOr<std::shared_ptr<Stream>> Stream::Create(
     return absl::InvalidArgumentError("the stream has no rate tier");
   }
   if (static_cast<int>(ladder.size()) > options.max_tiers) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "stream \"", description.name, "\": ", ladder.size(),
-        " rate tiers, more than the server's limit of ", options.max_tiers));
+    return absl::InvalidArgumentError(
+        absl::StrCat("stream \"", description.name, "\": ", ladder.size(),
+                     " rate tiers, more than the server's limit of ",
+                     options.max_tiers, " (--max-tiers-per-stream)"));
   }
   auto shared =
       std::make_shared<const proto::StreamDescription>(std::move(description));
-  std::shared_ptr<Stream> stream(new Stream(std::move(shared), options));
+  std::shared_ptr<Stream> stream(
+      new Stream(std::move(shared), options, std::move(on_end)));
   absl::MutexLock lock(&stream->mu_);
   for (double bps : ladder) {
     ASSIGN_OR_RETURN(std::shared_ptr<Tier> tier, stream->NewTier(bps));
@@ -47,12 +50,15 @@ absl::StatusOr<std::shared_ptr<Stream>> Stream::Create(
 }
 
 Stream::Stream(std::shared_ptr<const proto::StreamDescription> description,
-               const StreamOptions& options)
+               const StreamOptions& options, EndCallback on_end)
     : description_(std::move(description)),
       options_(options),
       groups_(SkeletonGroups(description_->skeleton)),
       send_latency_(std::make_shared<LatencyHistogram>()),
-      version_(std::make_shared<std::atomic<uint64_t>>(0)) {}
+      version_(std::make_shared<std::atomic<uint64_t>>(0)),
+      last_frame_ticks_(
+          std::chrono::steady_clock::now().time_since_epoch().count()),
+      on_end_(std::move(on_end)) {}
 
 absl::StatusOr<std::shared_ptr<Tier>> Stream::NewTier(double bitrate_bps) {
   return Tier::Create(description_, bitrate_bps, options_.tier, send_latency_,
@@ -85,12 +91,14 @@ absl::Status Stream::Ingest(const FrameBatch& batch) {
     RETURN_IF_ERROR(tier->Encode(batch));
   }
   last_sequence_ = last;
+  last_frame_ticks_.store(
+      std::chrono::steady_clock::now().time_since_epoch().count());
   frames_ingested_.fetch_add(static_cast<uint64_t>(batch.num_frames()));
   return absl::OkStatus();
 }
 
 absl::Status Stream::AddSubscriber(
-    const std::shared_ptr<Subscriber>& subscriber) {
+    const std::shared_ptr<Subscriber>& subscriber, int max_subscribers) {
   const SubscribeOptions& options = subscriber->options();
   const codec::GroupMask groups = options.groups & groups_;
   if (groups == 0) {
@@ -105,6 +113,11 @@ absl::Status Stream::AddSubscriber(
     if (end_status_.has_value()) {
       return absl::NotFoundError(
           absl::StrCat("stream \"", name(), "\" has ended"));
+    }
+    if (max_subscribers > 0 && NumSubscribersLocked() >= max_subscribers) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "stream \"", name(), "\" already has ", max_subscribers,
+          " subscribers, its limit (--max-subscribers-per-stream)"));
     }
     if (target == 0) {
       tier = tiers_.back();
@@ -134,16 +147,31 @@ absl::Status Stream::AddSubscriber(
   return absl::OkStatus();
 }
 
+int Stream::num_subscribers() const {
+  absl::MutexLock lock(&mu_);
+  return NumSubscribersLocked();
+}
+
+int Stream::NumSubscribersLocked() const {
+  int count = 0;
+  for (const auto& tier : tiers_) count += tier->num_subscribers();
+  return count;
+}
+
 void Stream::End(const absl::Status& status) {
   std::vector<std::shared_ptr<Tier>> tiers;
+  EndCallback on_end;
   {
     absl::MutexLock lock(&mu_);
     if (end_status_.has_value()) return;
     end_status_ = status;
     tiers = tiers_;
+    on_end = std::move(on_end_);
+    on_end_ = nullptr;
   }
   for (const auto& tier : tiers) tier->EndSubscribers(status);
   version_->fetch_add(1);
+  if (on_end) on_end(status);
 }
 
 bool Stream::ended() const {

@@ -11,7 +11,9 @@
 #define MOCAST_SERVER_STREAM_H_
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -39,10 +41,14 @@ struct StreamOptions {
 
 class Stream {
  public:
+  // Called once, by the first End(), after the subscribers were ended.
+  using EndCallback = std::function<void(const absl::Status&)>;
+
   // InvalidArgument when the ladder (the publisher's, or the default) has
   // more than options.max_tiers distinct rates, or from Tier::Create.
   static absl::StatusOr<std::shared_ptr<Stream>> Create(
-      proto::StreamDescription description, const StreamOptions& options);
+      proto::StreamDescription description, const StreamOptions& options,
+      EndCallback on_end = nullptr);
 
   Stream(const Stream&) = delete;
   Stream& operator=(const Stream&) = delete;
@@ -66,8 +72,13 @@ class Stream {
   // created while the stream has fewer than max_tiers; otherwise the highest
   // tier at most the target (the lowest if none is). InvalidArgument when
   // none of the requested groups has channels; NotFound once the stream has
-  // ended. OK also when the subscriber's call was already over.
-  absl::Status AddSubscriber(const std::shared_ptr<Subscriber>& subscriber);
+  // ended; ResourceExhausted (naming --max-subscribers-per-stream) when
+  // the stream has `max_subscribers` already (0: no limit). OK also when the
+  // subscriber's call was already over.
+  absl::Status AddSubscriber(const std::shared_ptr<Subscriber>& subscriber,
+                             int max_subscribers = 0);
+  // Subscribers of every tier.
+  int num_subscribers() const;
 
   // Ends the stream: every subscriber gets its queued messages, then
   // `status` (a subscriber that cancels drops its queue). Later calls do
@@ -77,13 +88,21 @@ class Stream {
   // The status End() gave; nullopt while live.
   std::optional<absl::Status> end_status() const;
 
+  // When the last frame was ingested (the creation until then).
+  std::chrono::steady_clock::time_point last_frame_time() const {
+    return std::chrono::steady_clock::time_point(
+        std::chrono::steady_clock::duration(last_frame_ticks_.load()));
+  }
+
   StreamStats Stats() const;
   // Changes whenever a tier or a subscriber is added or removed.
   uint64_t version() const { return version_->load(); }
 
  private:
   Stream(std::shared_ptr<const proto::StreamDescription> description,
-         const StreamOptions& options);
+         const StreamOptions& options, EndCallback on_end);
+
+  int NumSubscribersLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   absl::StatusOr<std::shared_ptr<Tier>> NewTier(double bitrate_bps)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
@@ -94,6 +113,7 @@ class Stream {
   const std::shared_ptr<LatencyHistogram> send_latency_;
   const std::shared_ptr<std::atomic<uint64_t>> version_;
   std::atomic<uint64_t> frames_ingested_{0};
+  std::atomic<std::chrono::steady_clock::rep> last_frame_ticks_;
 
   // Used by Ingest() only.
   std::optional<uint64_t> last_sequence_;
@@ -101,6 +121,7 @@ class Stream {
   mutable absl::Mutex mu_;
   std::vector<std::shared_ptr<Tier>> tiers_ ABSL_GUARDED_BY(mu_);  // ascending
   std::optional<absl::Status> end_status_ ABSL_GUARDED_BY(mu_);
+  EndCallback on_end_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace mocast::server

@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "motion/status_macros.h"
 
 namespace mocast::server {
 namespace {
@@ -16,8 +17,31 @@ absl::Status ShutDownError() {
 
 StreamHub::StreamHub(HubOptions options) : options_(std::move(options)) {}
 
+absl::Status StreamHub::CheckSkeletonSize(absl::string_view stream, int joints,
+                                          int channels) {
+  const Limits& limits = options_.limits;
+  if (joints > limits.max_joints) {
+    return rejections_.Reject(
+        "joints", absl::ResourceExhaustedError(
+                      absl::StrCat("stream \"", stream, "\": the skeleton has ",
+                                   joints, " joints, more than the limit of ",
+                                   limits.max_joints, " (--max-joints)")));
+  }
+  if (channels > limits.max_channels) {
+    return rejections_.Reject(
+        "channels", absl::ResourceExhaustedError(absl::StrCat(
+                        "stream \"", stream, "\": the skeleton has ", channels,
+                        " channels, more than the limit of ",
+                        limits.max_channels, " (--max-channels)")));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
-    proto::StreamDescription description) {
+    proto::StreamDescription description, Stream::EndCallback on_end) {
+  RETURN_IF_ERROR(CheckSkeletonSize(description.name,
+                                    description.skeleton.num_joints(),
+                                    description.skeleton.num_channels()));
   std::vector<std::shared_ptr<Subscriber>> waiters;
   std::shared_ptr<Stream> stream;
   {
@@ -28,13 +52,18 @@ absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
           "stream \"", description.name, "\" already has a publisher"));
     }
     if (static_cast<int>(streams_.size()) >= options_.max_streams) {
-      return absl::ResourceExhaustedError(
-          absl::StrCat("the server already has ", streams_.size(),
-                       " streams, its limit (--max-streams)"));
+      return rejections_.Reject("streams",
+                                absl::ResourceExhaustedError(absl::StrCat(
+                                    "the server already has ", streams_.size(),
+                                    " streams, its limit (--max-streams)")));
     }
-    absl::StatusOr<std::shared_ptr<Stream>> created =
-        Stream::Create(std::move(description), options_.stream);
-    if (!created.ok()) return created.status();
+    absl::StatusOr<std::shared_ptr<Stream>> created = Stream::Create(
+        std::move(description), options_.stream, std::move(on_end));
+    if (!created.ok()) {
+      rejections_.Count(absl::IsInvalidArgument(created.status()) ? "tiers"
+                                                                  : "other");
+      return created.status();
+    }
     stream = *std::move(created);
     streams_.emplace(stream->name(), stream);
     auto [first, last] = waiting_.equal_range(stream->name());
@@ -42,7 +71,12 @@ absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
     waiting_.erase(first, last);
   }
   for (const std::shared_ptr<Subscriber>& subscriber : waiters) {
-    if (absl::Status status = stream->AddSubscriber(subscriber); !status.ok()) {
+    if (absl::Status status = stream->AddSubscriber(
+            subscriber, options_.limits.max_subscribers_per_stream);
+        !status.ok()) {
+      if (absl::IsResourceExhausted(status)) {
+        rejections_.Count("subscribers_per_stream");
+      }
       subscriber->End(status);
     }
   }
@@ -64,14 +98,27 @@ absl::Status StreamHub::Subscribe(
   const SubscribeOptions& options = subscriber->options();
   if (!(options.target_bitrate_bps >= 0) ||
       !std::isfinite(options.target_bitrate_bps)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("target rate ", options.target_bitrate_bps,
-                     " bit/s is not finite and non-negative"));
+    return rejections_.Reject("malformed",
+                              absl::InvalidArgumentError(absl::StrCat(
+                                  "target rate ", options.target_bitrate_bps,
+                                  " bit/s is not finite and non-negative")));
   }
   std::shared_ptr<Stream> stream;
   {
     absl::MutexLock lock(&mu_);
     if (shut_down_) return ShutDownError();
+    // Counted at the join: calls ending meanwhile free their place a
+    // little later (their reactors' OnDone).
+    int subscribers = static_cast<int>(waiting_.size());
+    for (const auto& [name, live] : streams_) {
+      subscribers += live->num_subscribers();
+    }
+    if (subscribers >= options_.limits.max_subscribers) {
+      return rejections_.Reject(
+          "subscribers", absl::ResourceExhaustedError(absl::StrCat(
+                             "the server already has ", subscribers,
+                             " subscribers, its limit (--max-subscribers)")));
+    }
     auto it = streams_.find(options.stream);
     if (it != streams_.end()) {
       stream = it->second;
@@ -79,8 +126,10 @@ absl::Status StreamHub::Subscribe(
       return absl::NotFoundError(
           absl::StrCat("no live stream \"", options.stream, "\""));
     } else if (static_cast<int>(waiting_.size()) >= options_.max_waiting) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "too many subscriptions (", waiting_.size(), ") wait for streams"));
+      return rejections_.Reject("waiting_subscribers",
+                                absl::ResourceExhaustedError(absl::StrCat(
+                                    "too many subscriptions (", waiting_.size(),
+                                    ") wait for streams")));
     } else {
       const Subscriber* key = subscriber.get();
       if (subscriber->Attach(nullptr, nullptr,
@@ -90,7 +139,12 @@ absl::Status StreamHub::Subscribe(
       return absl::OkStatus();
     }
   }
-  return stream->AddSubscriber(subscriber);
+  absl::Status status = stream->AddSubscriber(
+      subscriber, options_.limits.max_subscribers_per_stream);
+  if (absl::IsResourceExhausted(status)) {
+    rejections_.Count("subscribers_per_stream");
+  }
+  return status;
 }
 
 void StreamHub::RemoveWaiter(const Subscriber* subscriber) {
@@ -114,6 +168,25 @@ std::vector<std::shared_ptr<Stream>> StreamHub::Streams() const {
   std::vector<std::shared_ptr<Stream>> streams;
   for (const auto& [name, stream] : streams_) streams.push_back(stream);
   return streams;
+}
+
+int StreamHub::EndIdleStreams(std::chrono::steady_clock::time_point now) {
+  const double timeout_s = options_.limits.publisher_idle_timeout_s;
+  if (!(timeout_s > 0)) return 0;
+  const auto timeout = std::chrono::duration_cast<std::chrono::nanoseconds>(
+      std::chrono::duration<double>(timeout_s));
+  std::vector<std::shared_ptr<Stream>> idle;
+  for (const std::shared_ptr<Stream>& stream : Streams()) {
+    if (now - stream->last_frame_time() >= timeout) idle.push_back(stream);
+  }
+  for (const std::shared_ptr<Stream>& stream : idle) {
+    rejections_.Count("publisher_idle");
+    EndStream(stream,
+              absl::ResourceExhaustedError(absl::StrCat(
+                  "stream \"", stream->name(), "\": no frame for ", timeout_s,
+                  " s, the idle limit (--publisher-idle-timeout)")));
+  }
+  return static_cast<int>(idle.size());
 }
 
 void StreamHub::Shutdown() {

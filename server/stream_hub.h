@@ -9,6 +9,7 @@
 #ifndef MOCAST_SERVER_STREAM_HUB_H_
 #define MOCAST_SERVER_STREAM_HUB_H_
 
+#include <chrono>
 #include <map>
 #include <memory>
 #include <string>
@@ -17,8 +18,11 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/synchronization/mutex.h"
 #include "proto/convert.h"
+#include "server/limits.h"
+#include "server/rejections.h"
 #include "server/stream.h"
 #include "server/subscriber.h"
 
@@ -30,6 +34,7 @@ struct HubOptions {
   int max_streams = 64;
   // Most subscriptions waiting for a stream that does not exist yet.
   int max_waiting = 1024;
+  Limits limits;
 };
 
 class StreamHub {
@@ -40,12 +45,23 @@ class StreamHub {
   StreamHub& operator=(const StreamHub&) = delete;
 
   const HubOptions& options() const { return options_; }
+  // What the hub and the service refused; counted by both.
+  Rejections& rejections() { return rejections_; }
+  const Rejections& rejections() const { return rejections_; }
+
+  // ResourceExhausted naming the flag when `joints` or `channels` pass
+  // limits.max_joints / max_channels (counted); checked before a header is
+  // converted, so that a huge skeleton costs nothing.
+  absl::Status CheckSkeletonSize(absl::string_view stream, int joints,
+                                 int channels);
 
   // Registers a new stream and attaches the subscriptions waiting for its
   // name. AlreadyExists if a live stream has the name; ResourceExhausted at
-  // max_streams; Unavailable after Shutdown(); the errors of Stream::Create.
+  // max_streams or past limits.max_joints / max_channels; Unavailable after
+  // Shutdown(); the errors of Stream::Create. `on_end` as Stream::Create's.
   absl::StatusOr<std::shared_ptr<Stream>> CreateStream(
-      proto::StreamDescription description);
+      proto::StreamDescription description,
+      Stream::EndCallback on_end = nullptr);
 
   // Unregisters `stream` (its name is free again at once) and ends it with
   // `status` for its subscribers.
@@ -55,14 +71,20 @@ class StreamHub {
   // Joins the subscription to its stream, or queues it until the stream
   // appears (options().wait_for_stream). InvalidArgument for a target that
   // is not finite and non-negative and the errors of Stream::AddSubscriber;
-  // NotFound for an unknown stream; ResourceExhausted when too many wait;
-  // Unavailable after Shutdown().
+  // NotFound for an unknown stream; ResourceExhausted when too many wait
+  // or past limits.max_subscribers(_per_stream); Unavailable after
+  // Shutdown().
   absl::Status Subscribe(const std::shared_ptr<Subscriber>& subscriber);
 
   // The live stream of that name, or null.
   std::shared_ptr<Stream> Find(const std::string& name) const;
   // Every live stream, by name.
   std::vector<std::shared_ptr<Stream>> Streams() const;
+
+  // Ends (RESOURCE_EXHAUSTED naming --publisher-idle-timeout) every stream
+  // that has ingested no frame for limits.publisher_idle_timeout_s before
+  // `now`; the number ended. Nothing while the timeout is 0.
+  int EndIdleStreams(std::chrono::steady_clock::time_point now);
 
   // Ends every stream with UNAVAILABLE after each subscriber's queued
   // messages (Stream::End), and every waiting subscription; later
@@ -74,6 +96,7 @@ class StreamHub {
   void RemoveWaiter(const Subscriber* subscriber);
 
   const HubOptions options_;
+  Rejections rejections_;
   mutable absl::Mutex mu_;
   std::map<std::string, std::shared_ptr<Stream>> streams_ ABSL_GUARDED_BY(mu_);
   std::multimap<std::string, std::shared_ptr<Subscriber>> waiting_

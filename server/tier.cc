@@ -254,4 +254,9 @@ TierStats Tier::Stats() const {
   return stats;
 }
 
+int Tier::num_subscribers() const {
+  absl::MutexLock lock(&mu_);
+  return static_cast<int>(members_.size());
+}
+
 }  // namespace mocast::server

@@ -87,6 +87,7 @@ class Tier : public std::enable_shared_from_this<Tier> {
   void EndSubscribers(const absl::Status& status);
 
   TierStats Stats() const;
+  int num_subscribers() const;
 
  private:
   struct Member {

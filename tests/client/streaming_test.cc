@@ -1076,10 +1076,12 @@ class StreamingBinaryTest : public ::testing::Test {
       return;
     }
     server_out_ = new std::string(TempPath("mocastd.out"));
-    // A deep subscriber queue: --speed 0 ingests seconds of motion at once.
-    server_pid_ = Spawn({server, "--listen", "127.0.0.1:0", "--metrics-listen",
-                         "", "--subscriber-queue", "120"},
-                        *server_out_, *server_out_ + ".err");
+    // A deep subscriber queue and no rate limit: --speed 0 ingests seconds
+    // of motion at once.
+    server_pid_ =
+        Spawn({server, "--listen", "127.0.0.1:0", "--metrics-listen", "",
+               "--subscriber-queue", "120", "--max-rate-factor", "0"},
+              *server_out_, *server_out_ + ".err");
     const std::regex listening("mocastd listening on (\\S+)");
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::seconds(30);

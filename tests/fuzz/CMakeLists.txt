@@ -15,3 +15,15 @@ foreach(target fuzz_container fuzz_entropy fuzz_stream)
     -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+
+# The BVH reader and the proto-to-domain conversion (tests/data/*.bvh seed
+# fuzz_bvh's corpus in .ci/run).
+add_executable(fuzz_bvh fuzz_bvh.cc)
+target_link_libraries(fuzz_bvh PRIVATE mocast_motion)
+add_executable(fuzz_convert fuzz_convert.cc)
+target_link_libraries(fuzz_convert PRIVATE mocast_proto)
+foreach(target fuzz_bvh fuzz_convert)
+  target_compile_options(${target} PRIVATE
+    -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+endforeach()

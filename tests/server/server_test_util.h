@@ -52,12 +52,14 @@ inline motion::FrameMatrix FloatRounded(const motion::FrameMatrix& frames) {
 // Ports the OS picks; no metrics endpoint (with_metrics: one on a port the
 // OS picks; stopping it takes civetweb up to 2 s). Tests publish far faster
 // than real time, so a subscriber's queue holds a minute of frames unless a
-// test is about slow subscribers.
+// test is about slow subscribers, and the frame rate is not limited unless
+// a test is about that limit.
 inline ServerConfig LoopbackConfig(bool with_metrics = false) {
   ServerConfig config;
   config.listen = "127.0.0.1:0";
   config.metrics_listen = with_metrics ? "127.0.0.1:0" : "";
   config.hub.stream.tier.subscriber_queue_s = 60;
+  config.hub.limits.max_rate_factor = 0;
   return config;
 }
 
