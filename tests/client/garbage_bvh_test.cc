@@ -43,8 +43,9 @@ TEST(GarbageBvhTest, EveryToolExitsOneWithAMessage) {
       {"unclosed brace", "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n"},
       {"100,000 nested joints",
        [] {
-         std::string text = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\n"
-                            "CHANNELS 3 Xrotation Yrotation Zrotation\n";
+         std::string text =
+             "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\n"
+             "CHANNELS 3 Xrotation Yrotation Zrotation\n";
          for (int i = 0; i < 100000; ++i) {
            text += "JOINT j" + std::to_string(i) +
                    "\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n";
@@ -53,7 +54,8 @@ TEST(GarbageBvhTest, EveryToolExitsOneWithAMessage) {
        }()},
   };
   for (size_t i = 0; i < files.size(); ++i) {
-    const std::filesystem::path path = dir / ("bad" + std::to_string(i) + ".bvh");
+    const std::filesystem::path path =
+        dir / ("bad" + std::to_string(i) + ".bvh");
     std::ofstream(path, std::ios::binary) << files[i].second;
     const std::string bad = Quote(path);
     const std::vector<std::string> commands = {

@@ -37,6 +37,7 @@ extern char** environ;
 namespace mocast::server {
 namespace {
 
+using ::testing::HasSubstr;
 using testing::LoadTestClip;
 using testing::LoopbackConfig;
 using testing::NewStub;
@@ -46,7 +47,6 @@ using testing::SubscribeTo;
 using testing::Subscription;
 using testing::WaitForStats;
 using testing::WaitForSubscribers;
-using ::testing::HasSubstr;
 
 const std::string kMocastd = std::string(MOCAST_BINARY_DIR) + "/server/mocastd";
 const std::string kMocast = std::string(MOCAST_BINARY_DIR) + "/client/mocast";
@@ -55,8 +55,8 @@ pid_t Spawn(std::vector<std::string> args, int stdout_fd = -1) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   const int null_fd = open("/dev/null", O_WRONLY);
-  posix_spawn_file_actions_adddup2(&actions, stdout_fd >= 0 ? stdout_fd : null_fd,
-                                   STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(
+      &actions, stdout_fd >= 0 ? stdout_fd : null_fd, STDOUT_FILENO);
   posix_spawn_file_actions_adddup2(&actions, null_fd, STDERR_FILENO);
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
@@ -154,7 +154,8 @@ Usage ReadUsage(pid_t pid) {
   std::ifstream status(proc + "/status");
   std::string line;
   while (std::getline(status, line)) {
-    if (line.rfind("Threads:", 0) == 0) usage.threads = std::stoi(line.substr(8));
+    if (line.rfind("Threads:", 0) == 0)
+      usage.threads = std::stoi(line.substr(8));
     if (line.rfind("VmRSS:", 0) == 0) usage.rss_kb = std::stoll(line.substr(6));
   }
   return usage;
@@ -275,12 +276,11 @@ TEST(FaultsTest, MalformedBytesOnEveryMethod) {
   grpc::GenericStub generic(grpc::CreateChannel(
       server->address(), grpc::InsecureChannelCredentials()));
   // A truncated varint, a field of wire type 7 (none), a length past the end.
-  const std::vector<std::string> garbage = {
-      std::string("\x08\xff\xff\xff", 4), std::string("\x0f\x01", 2),
-      std::string("\x0a\x7f\x41", 3)};
-  for (const char* method :
-       {"Publish", "Subscribe", "ListStreams", "GetStreamStats",
-        "WatchStats"}) {
+  const std::vector<std::string> garbage = {std::string("\x08\xff\xff\xff", 4),
+                                            std::string("\x0f\x01", 2),
+                                            std::string("\x0a\x7f\x41", 3)};
+  for (const char* method : {"Publish", "Subscribe", "ListStreams",
+                             "GetStreamStats", "WatchStats"}) {
     for (const std::string& bytes : garbage) {
       RawCall call(&generic, std::string("/mocast.v1.MotionService/") + method,
                    bytes);
@@ -336,8 +336,8 @@ TEST(FaultsTest, BadValuesFailAloneWhileAnotherStreamFlows) {
       j->set_name("j" + std::to_string(i));
       j->set_parent(0);
     }
-    headers.push_back({"10,000 joints", h,
-                       grpc::StatusCode::RESOURCE_EXHAUSTED, "--max-joints"});
+    headers.push_back({"10,000 joints", h, grpc::StatusCode::RESOURCE_EXHAUSTED,
+                       "--max-joints"});
   }
   {
     v1::StreamHeader h = testing::Header("nanoffset", clip);
@@ -366,10 +366,13 @@ TEST(FaultsTest, BadValuesFailAloneWhileAnotherStreamFlows) {
     const char* message;
   };
   const std::vector<BadFrame> frames = {
-      {"NaN", [](v1::FrameBatch* b) { b->mutable_frames(2)->set_values(5, NAN); },
+      {"NaN",
+       [](v1::FrameBatch* b) { b->mutable_frames(2)->set_values(5, NAN); },
        "frame 2, channel 5"},
       {"-infinity",
-       [](v1::FrameBatch* b) { b->mutable_frames(2)->set_values(5, -INFINITY); },
+       [](v1::FrameBatch* b) {
+         b->mutable_frames(2)->set_values(5, -INFINITY);
+       },
        "frame 2, channel 5"},
       {"95 channels",
        [](v1::FrameBatch* b) {
@@ -466,8 +469,8 @@ TEST_F(MocastdFaultsTest, KilledClientsAndCyclesLeaveNothingBehind) {
     warm.Check();
   }
   const Usage base = WaitForBase(daemon.pid(), ReadUsage(daemon.pid()));
-  std::printf("base: %d fds, %d threads, %lld kB RSS\n", base.fds,
-              base.threads, static_cast<long long>(base.rss_kb));
+  std::printf("base: %d fds, %d threads, %lld kB RSS\n", base.fds, base.threads,
+              static_cast<long long>(base.rss_kb));
 
   Bystander bystander(daemon.address(), clip, "bystander");
   const std::string bundled = testing::TestDataPath("cmu-max_131_01.bvh");
@@ -528,15 +531,31 @@ TEST_F(MocastdFaultsTest, SubscriberThatNeverReadsForAMinute) {
   // Opened, never read.
   grpc::ClientContext context;
   auto reader = stub->Subscribe(&context, SubscribeTo("fast", 0));
-  Publisher publisher(stub.get(), testing::Header("fast", clip));
+  // A publisher of its own: the helper's 60 s deadline is too short here.
+  grpc::ClientContext publish_context;
+  publish_context.set_deadline(testing::Deadline(300));
+  v1::PublishResponse response;
+  auto writer = stub->Publish(&publish_context, &response);
+  {
+    v1::PublishRequest request;
+    *request.mutable_header() = testing::Header("fast", clip);
+    ASSERT_TRUE(writer->Write(request));
+  }
   ASSERT_TRUE(WaitForSubscribers(stub.get(), "fast", 1));
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> sent{0};
   std::thread fast([&] {
     uint64_t sequence = 0;
     for (int i = 0; i < 10000000 && !stop.load(); ++i) {
-      const int first = static_cast<int>(sequence % 900);
-      if (!publisher.Send(clip.frames, first, 90, sequence - first)) break;
+      v1::PublishRequest request;
+      for (int f = 0; f < 90; ++f) {
+        const int row = static_cast<int>((sequence + f) % 900);
+        proto::FrameToProto(absl::MakeConstSpan(clip.frames.row(row).data(),
+                                                clip.num_channels()),
+                            sequence + f, 0,
+                            request.mutable_frames()->add_frames());
+      }
+      if (!writer->Write(request)) break;
       sequence += 90;
       sent.store(sequence);
     }
@@ -553,11 +572,12 @@ TEST_F(MocastdFaultsTest, SubscriberThatNeverReadsForAMinute) {
   // more (printed).
   int64_t most = 0;
   for (size_t i = 10; i < rss.size(); ++i) most = std::max(most, rss[i]);
-  std::printf("frames sent: %llu; RSS at 10 s %lld kB, at 60 s %lld kB, "
-              "most %lld kB\n",
-              static_cast<unsigned long long>(sent.load()),
-              static_cast<long long>(rss[9]), static_cast<long long>(rss[59]),
-              static_cast<long long>(most));
+  std::printf(
+      "frames sent: %llu; RSS at 10 s %lld kB, at 60 s %lld kB, "
+      "most %lld kB\n",
+      static_cast<unsigned long long>(sent.load()),
+      static_cast<long long>(rss[9]), static_cast<long long>(rss[59]),
+      static_cast<long long>(most));
   EXPECT_LE(most, rss[9] + 32 * 1024);
   EXPECT_GT(sent.load(), 120u * 60);  // faster than real time
   // Every frame sent was taken (the publisher was not slowed down).
@@ -565,7 +585,10 @@ TEST_F(MocastdFaultsTest, SubscriberThatNeverReadsForAMinute) {
   EXPECT_TRUE(WaitForStats(stub.get(), "fast", [total](const auto& stats) {
     return stats.frames_ingested() == total;
   }));
-  EXPECT_TRUE(publisher.Finish().ok());
+  writer->WritesDone();
+  const grpc::Status status = writer->Finish();
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(response.frames_accepted(), total);
   context.TryCancel();
   EXPECT_EQ(daemon.Stop(SIGTERM, 30), 0);
 }
@@ -620,8 +643,7 @@ TEST_F(MocastdFaultsTest, SigtermUnderLoad) {
   for (int s = 0; s < kStreams; ++s) {
     v1::StreamStats stats;
     ASSERT_TRUE(
-        testing::GetStats(stub.get(), "load" + std::to_string(s), &stats)
-            .ok());
+        testing::GetStats(stub.get(), "load" + std::to_string(s), &stats).ok());
     ingested[s] = stats.frames_ingested();
   }
   const auto signalled = std::chrono::steady_clock::now();
@@ -652,12 +674,13 @@ TEST_F(MocastdFaultsTest, SigtermUnderLoad) {
     }
     // Every frame accepted before the signal, and on to the last one.
     EXPECT_GE(next, ingested[r / 2]) << "reader " << r;
-    std::printf("reader %zu: %llu frames, %llu ingested before the signal, "
-                "%d %s\n",
-                r, static_cast<unsigned long long>(next),
-                static_cast<unsigned long long>(ingested[r / 2]),
-                static_cast<int>(received.status.error_code()),
-                received.status.error_message().c_str());
+    std::printf(
+        "reader %zu: %llu frames, %llu ingested before the signal, "
+        "%d %s\n",
+        r, static_cast<unsigned long long>(next),
+        static_cast<unsigned long long>(ingested[r / 2]),
+        static_cast<int>(received.status.error_code()),
+        received.status.error_message().c_str());
   }
   v1::SubscribeResponse ignored;
   while (idle_reader->Read(&ignored)) {
