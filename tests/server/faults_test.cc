@@ -437,19 +437,20 @@ class MocastdFaultsTest : public ::testing::Test {
   }
 };
 
-// One subscribe on a fresh connection: reads the start message, then
-// cancels and drops the connection.
-void ConnectSubscribeDisconnect(const std::string& address,
-                                const std::string& stream, int index) {
+// One subscribe on a fresh connection: a call (NOT_FOUND stats) makes sure
+// the connection is up, then a subscription waiting for a stream that never
+// comes, cancelled; the connection goes with the stub.
+void ConnectSubscribeDisconnect(const std::string& address, int index) {
   grpc::ChannelArguments args;
   args.SetInt("mocast.test.connection", index);  // a connection of its own
   auto stub = NewStub(address, args);
+  v1::StreamStats stats;
+  testing::GetStats(stub.get(), "nowhere", &stats);
   grpc::ClientContext context;
   context.set_deadline(testing::Deadline(20));
-  auto reader = stub->Subscribe(&context, SubscribeTo(stream, 0));
-  v1::SubscribeResponse response;
-  reader->Read(&response);
+  auto reader = stub->Subscribe(&context, SubscribeTo("nowhere", 0));
   context.TryCancel();
+  v1::SubscribeResponse response;
   while (reader->Read(&response)) {
   }
   reader->Finish();
@@ -464,7 +465,7 @@ TEST_F(MocastdFaultsTest, KilledClientsAndCyclesLeaveNothingBehind) {
   {
     Bystander warm(daemon.address(), clip, "warm");
     for (int i = 0; i < 5; ++i) {
-      ConnectSubscribeDisconnect(daemon.address(), "warm", 100000 + i);
+      ConnectSubscribeDisconnect(daemon.address(), 100000 + i);
     }
     warm.Check();
   }
@@ -508,10 +509,16 @@ TEST_F(MocastdFaultsTest, KilledClientsAndCyclesLeaveNothingBehind) {
                 status.error_message().c_str());
   }
 
-  // 1,000 connect / subscribe / disconnect cycles.
-  for (int i = 0; i < 1000; ++i) {
-    ConnectSubscribeDisconnect(daemon.address(), "bystander", i);
+  // 1,000 connect / subscribe / disconnect cycles, four at a time.
+  std::vector<std::thread> cyclers;
+  for (int t = 0; t < 4; ++t) {
+    cyclers.emplace_back([&daemon, t] {
+      for (int i = 0; i < 250; ++i) {
+        ConnectSubscribeDisconnect(daemon.address(), t * 250 + i);
+      }
+    });
   }
+  for (std::thread& t : cyclers) t.join();
   bystander.Check();
 
   const Usage after = WaitForBase(daemon.pid(), base);
