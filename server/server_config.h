@@ -27,6 +27,9 @@ struct ServerConfig {
 
   // Tokens, TLS (server/auth_config.h).
   AuthConfig auth;
+  // --shutdown-grace: on SIGTERM, how long open calls may take to end before
+  // they are cancelled.
+  double shutdown_grace_s = 10.0;
 };
 
 // Parses "1000,4000,16000" (bit/s). InvalidArgument for an empty list or an
