@@ -38,9 +38,10 @@ struct WebOptions {
   std::string static_dir = DefaultStaticDir();
   // Most open WebSocket sessions.
   int max_sessions = 32;
-  // AUTH HOOK: called with each session's request (its "token" field
-  // included) before it is served; empty: every request is served. The
-  // lead wires --auth-tokens here.
+  // Called with each session's request (its "token" field included) before
+  // it is served, and for each stream a list would show (request.listing);
+  // empty: every request is served. MocastServer sets it from
+  // --auth-tokens.
   WebAuthorizer authorize;
 
   // The build output's copy of server/web/static.

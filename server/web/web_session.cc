@@ -102,8 +102,8 @@ bool WebSession::HandleRequest(const char* data, size_t size) {
     return Refuse(CloseCodeForStatus(request.status()),
                   std::string(request.status().message()));
   }
-  // AUTH HOOK: the endpoint's authorizer (WebOptions::authorize) sees the
-  // request with its token; the lead wires it to --auth-tokens.
+  // The endpoint's authorizer (WebOptions::authorize, --auth-tokens) sees
+  // the request with its token.
   if (authorize_ != nullptr && *authorize_) {
     if (absl::Status status = (*authorize_)(*request); !status.ok()) {
       return Refuse(CloseCodeForStatus(status), std::string(status.message()));

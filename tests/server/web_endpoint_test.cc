@@ -493,7 +493,8 @@ TEST(WebEndpointTest, AuthTokensGovernTheViewerAsTheyDoTheService) {
   config.auth.tokens_file =
       dir.Write("tokens",
                 "publisher-secret-0123456789 publish *\n"
-                "room1-viewer-secret-0123456 subscribe room1/*\n");
+                "room1-viewer-secret-0123456 subscribe room1/*\n"
+                "admin-secret-0123456789abcd admin *\n");
   auto server = testing::StartServer(config);
   ASSERT_NE(server, nullptr);
   auto stub =
@@ -536,14 +537,21 @@ TEST(WebEndpointTest, AuthTokensGovernTheViewerAsTheyDoTheService) {
   EXPECT_TRUE(listed_room1_only);
   lister.Close();
   // A granted stream is served.
+  auto admin =
+      testing::NewTokenStub(server->address(), "admin-secret-0123456789abcd");
   WsClient viewer(port);
   ASSERT_TRUE(viewer.connected());
   ASSERT_TRUE(viewer.SendText(
       R"({"op":"subscribe","stream":"room1/a","token":"room1-viewer-secret-0123456"})"));
+  ASSERT_TRUE(testing::WaitForSubscribers(admin.get(), "room1/a", 1));
+  ASSERT_TRUE(a.SendAll(clip.frames, 7));
   std::optional<WsMessage> start = viewer.Read();
   ASSERT_TRUE(start.has_value());
-  EXPECT_EQ(start->opcode, 1);
+  ASSERT_EQ(start->opcode, 1);
   EXPECT_EQ(json::parse(start->payload)["type"], "start");
+  std::optional<WsMessage> frames = viewer.Read();
+  ASSERT_TRUE(frames.has_value());
+  EXPECT_EQ(frames->opcode, 2);  // binary: decoded frames
   viewer.Close();
   EXPECT_TRUE(a.Finish().ok());
   EXPECT_TRUE(b.Finish().ok());
