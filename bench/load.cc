@@ -739,7 +739,13 @@ class Runner {
     argv.insert(
         argv.end(),
         {options_.mocastd, "--listen", "127.0.0.1:0", "--metrics-listen", "",
-         "--max-streams", std::to_string(std::max(64, shape.publishers * 2))});
+         "--max-streams", std::to_string(std::max(64, shape.publishers * 2)),
+         // The subscriber limits sized to the shape: a benchmark measures
+         // capacity, not the defaults that guard a public server.
+         "--max-subscribers-per-stream",
+         std::to_string(std::max(256, shape.per_stream * 2)),
+         "--max-subscribers",
+         std::to_string(std::max(4096, shape.subscribers() * 2))});
     std::unique_ptr<ServerProcess> server = ServerProcess::Start(argv, false);
     if (server == nullptr) return;
     const std::string address =
