@@ -15,6 +15,11 @@ function(mocast_test_suite name)
   add_executable(${name}_test ${sources})
   target_link_libraries(${name}_test PRIVATE ${ARGN} GTest::gmock GTest::gtest_main)
   target_include_directories(${name}_test PRIVATE ${MOCAST_SOURCE_ROOT})
+  # GCC 12's -Wmaybe-uninitialized misfires on std::regex and std::function
+  # in sanitized builds (no such warning without the sanitizers).
+  if(MOCAST_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${name}_test PRIVATE -Wno-maybe-uninitialized)
+  endif()
   target_compile_definitions(${name}_test PRIVATE
     MOCAST_TEST_DATA_DIR="${MOCAST_TEST_DATA_DIR}"
     MOCAST_DEV_BVH_DIR="${MOCAST_DEV_BVH_DIR}"
