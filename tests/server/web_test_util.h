@@ -1,7 +1,7 @@
 // A minimal WebSocket client for the web endpoint's tests (RFC 6455 client
 // side: the upgrade request, masked frames, unfragmented server messages;
-// pings are answered, a close is echoed), over a blocking loopback TCP socket. Every read is
-// bounded by a 20 s socket timeout.
+// pings are answered, a close is echoed), over a blocking loopback TCP socket.
+// Every read is bounded by a 20 s socket timeout.
 #ifndef MOCAST_TESTS_SERVER_WEB_TEST_UTIL_H_
 #define MOCAST_TESTS_SERVER_WEB_TEST_UTIL_H_
 
