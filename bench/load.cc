@@ -744,7 +744,8 @@ class Runner {
          // capacity, not the defaults that guard a public server.
          "--max-subscribers-per-stream",
          std::to_string(std::max(256, shape.per_stream * 2)),
-         "--max-subscribers",
+         // The load generator multiplexes many calls on few connections.
+         "--max-calls-per-connection", "100000", "--max-subscribers",
          std::to_string(std::max(4096, shape.subscribers() * 2))});
     std::unique_ptr<ServerProcess> server = ServerProcess::Start(argv, false);
     if (server == nullptr) return;
