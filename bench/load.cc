@@ -745,7 +745,7 @@ class Runner {
          "--max-subscribers-per-stream",
          std::to_string(std::max(256, shape.per_stream * 2)),
          // The load generator multiplexes many calls on few connections.
-         "--max-calls-per-connection", "100000", "--max-subscribers",
+         "--max-calls-per-connection", "65536", "--max-subscribers",
          std::to_string(std::max(4096, shape.subscribers() * 2))});
     std::unique_ptr<ServerProcess> server = ServerProcess::Start(argv, false);
     if (server == nullptr) return;
