@@ -157,7 +157,7 @@ void AddEncodeCommand(CLI::App& app) {
       "the finest does, so that the mean after the first second missed 5 % "
       "or a second after the first two missed 25 %).");
   static std::string in, out, mode = "low-delay", groups = "all", group_rates;
-  static double rate = 4000, intra_s = 1.0, step = 0;
+  static double rate = 4000, intra_s = 1.0, step = 0, rate_buffer_s = 2.0;
   cmd->add_option("IN", in, "BVH file")->required();
   cmd->add_option("-o,--out", out, ".mcs file to write")->required();
   cmd->add_option("--rate", rate,
@@ -188,6 +188,12 @@ void AddEncodeCommand(CLI::App& app) {
                   "left_hand=2000,right_hand=2000; each group gets its own "
                   "rate control, and coded groups without a target the "
                   "coarsest quantizer (leave them out with --groups)");
+  cmd->add_option("--rate-buffer", rate_buffer_s,
+                  "The rate's buffer S in seconds (0.25 to 10): every "
+                  "interval of the stream spends at most the target x (its "
+                  "length + S), and the mean after the first S seconds lands "
+                  "on the target")
+      ->capture_default_str();
   cmd->add_option("--intra-interval", intra_s,
                   "Seconds between intra frames (where decoding can start)")
       ->capture_default_str();
@@ -214,6 +220,7 @@ void AddEncodeCommand(CLI::App& app) {
     }
     if (step > 0) config.fixed_step_index = codec::IndexForStep(step);
     config.intra_interval_s = intra_s;
+    config.rate_buffer_s = rate_buffer_s;
     absl::StatusOr<motion::Clip> clip = motion::ReadBvhFile(in);
     if (!clip.ok()) return Fail("encode", clip.status());
     absl::StatusOr<EncodeSummary> s = EncodeClipToFile(*clip, config, out);

@@ -63,9 +63,15 @@ struct EncoderConfig {
   std::array<double, motion::kNumJointGroups> group_target_bps{};
   // Groups to code; the others are not in the stream.
   GroupMask groups = kAllGroups;
-  // Seconds between intra frames (a decoder can start at any of them); at
-  // least one frame.
+  // Seconds between periodic intra frames (a decoder can start at any of
+  // them), at least one frame; 0: none, only the first packet and those
+  // asked for (StreamEncoder::RequestIntra).
   double intra_interval_s = 1.0;
+  // The rate's buffer S in seconds, in [0.25, 10]: for every interval of the
+  // stream the bits sent are at most target x (its length + S)
+  // (RateController). With per-group targets, each group's payloads keep
+  // their own bucket.
+  double rate_buffer_s = 2.0;
   // Constant quality instead of a target rate: if in [0, kMaxStepIndex]
   // (codec/group_coder_shared.h), every group of every packet uses this
   // quantizer index, step 180 * 2^((i - 228) / 8) degrees (IndexForStep
@@ -77,13 +83,9 @@ struct EncoderConfig {
   // that differ by at most one: StreamEncoder).
   double block_duration_s = 0.5;
   // The stream's length in frames when it is known before the first frame
-  // (a file), else 0 (a live stream). Not in the bitstream. Low-delay mode
-  // then budgets the last, partial second for its frames and guards the
-  // mean over the last 2 s, so that it lands on the target also for clips
-  // of a few seconds (RateController::SetEndFrame); block mode budgets
-  // the last second likewise and, over the last 2 s, aims its blocks at
-  // what lands the mean (RateControllerTiming::drain_to_end).
-  // Frames past it are still coded, as in a live stream's last second.
+  // (a file), else 0 (a live stream). Not in the bitstream. The rate loop
+  // then lands the mean after the first rate_buffer_s seconds on the target
+  // (RateController::SetEndFrame). Frames past it are still coded.
   int64_t total_frames = 0;
   // What intra values are coded relative to, one value per channel (e.g.
   // the stream's first frame, which `mocast encode` and the server's

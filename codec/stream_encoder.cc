@@ -18,51 +18,14 @@ using motion::kNumJointGroups;
 
 namespace {
 
-// Low delay: the byte trim (group_encoder.cc) is off in a calendar second
-// on course to spend less than this fraction of its budget at the current
-// index: bits saved there make the second fall shorter, and the guard then
-// has to reach for a finer quantizer within the second. Without this the
-// bundled clip at 24 Hz and 750 bit/s (unit test) ended a second 27.5 %
-// under (18.9 % before the trim). rate_control_loss.py low-delay
-// (LENGTH=1) with the trim off below 1.0 / 0.9 of the budget: default set
-// 1.334 / 1.316, 0 / 0 of 90 means outside 5 %; 500 to 1000 bit/s at five
-// rates 1.462 / 1.455, 2 / 0 of 130; 29.97, 50, 100 Hz 1.349 / 1.332, 0 /
-// 0 of 135; 10, 15 Hz 1.246 / 1.233, 2 / 2 of 81, 2 / 2 of 1054 seconds
-// outside 25 % (all other sets 0 seconds outside).
-constexpr double kByteTrimCourse = 0.9;
-// A low-delay packet is tried against its second's cap when its index is
-// over this many units finer than the rate loop's, however much room the
-// cap leaves: a guard or rescue jump finer follows a bit model that may not
-// hold so far from where it was learned. The bundled clip with its first
-// frame held 3 s and no reference pose, at 1500 bit/s: the first moving
-// packet sent nothing, the model of one empty packet had the rescue jump
-// from index 208 to 0, and the next packet spent 2912 bits, the second
-// 3200 (+113 %); trying every packet instead of those near the cap costs
-// 4 to 10 % more encoding instructions and changed no byte of the
-// development clips.
-constexpr double kTrialJump = 16.0;
 // Under a stream target, a low-delay predicted payload keeps its group's
-// last coded step while the controller's index is within kStepHold units
-// of it, unless its second is on course to end over kStepHoldCourse short
-// of its budget (and the index asked is finer) or over it (and coarser).
-// A payload codes its step as a change from its group's last (FORMAT.md:
-// an adaptive bit, then the signed difference), and the index moves by a
-// few units from frame to frame within a second: at 1500 bit/s those
-// changes cost 9 to 14 % of the bits (decoded: cmu_01_01 at 30 Hz 4450
-// bits in 20.6 s over 980 payloads, where a fixed quantizer's cost 286;
-// cmu-daz_13_14 2524 bits in 18 s), and only 23 % of the payloads kept
-// the step. The controller still counts every payload's bits. Measured
-// with LENGTH=1 rate_control_loss.py low-delay (ratio, seconds outside
-// 25 %, means outside 5 %): 1.355 0/1160 0/90 without; holds of 1, 2, 3
-// units whatever the course 1.334, 1.322, 1.328, but at 2 the bundled
-// clip at 24 Hz and 500 bit/s ended a second 26.4 % under (500 to 1000
-// bit/s: 1 of 1740 seconds, 2 of 133 means outside); with the course
-// rule at 0.1 1.336 (0.15 / 0.2: 1.330 / 1.326, but 10 and 15 Hz 2 / 3 of
-// 1036 seconds outside, 1 now). Per-group targets keep their controllers'
-// index (held as here, 4 of 308 reachable means missed 5 %, 2 of 310 as
-// they are). History in bench/README.md.
+// last coded step while the controller's index is within kStepHold units of
+// it: a payload codes its step as a change from its group's last (FORMAT.md),
+// and the loop's index wanders by a unit or two from frame to frame.
 constexpr int kStepHold = 2;
-constexpr double kStepHoldCourse = 0.1;
+// Block mode keeps the last block's index while a block spends within this
+// fraction of the bits wanted (StreamEncoder::BlockIndex).
+constexpr double kBlockBand = 0.2;
 
 // The longest block EncoderConfig::block_duration_s allows.
 int MaxBlockFrames(double sample_rate_hz, double block_duration_s) {
@@ -148,9 +111,16 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
   if (skeleton.num_joints() == 0) {
     return absl::InvalidArgumentError("empty skeleton");
   }
-  if (!(config.intra_interval_s > 0) || !(config.block_duration_s > 0)) {
+  if (!(config.intra_interval_s >= 0) || !(config.block_duration_s > 0)) {
     return absl::InvalidArgumentError(
-        "intra interval and block duration must be positive");
+        "intra interval must be 0 (none) or positive, and block duration "
+        "positive");
+  }
+  if (!(config.rate_buffer_s >= kMinRateBufferS &&
+        config.rate_buffer_s <= kMaxRateBufferS)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("rate buffer ", config.rate_buffer_s, " s is not in [",
+                     kMinRateBufferS, ", ", kMaxRateBufferS, "] s"));
   }
   if (config.fixed_step_index < -1 || config.fixed_step_index > kMaxStepIndex) {
     return absl::InvalidArgumentError(
@@ -216,18 +186,19 @@ absl::StatusOr<std::unique_ptr<StreamEncoder>> StreamEncoder::Create(
 StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
     : header_(std::move(header)), config_(config) {
   const double fs = header_.sample_rate_hz;
-  // At least one frame; an interval of over 2^30 frames (a user meaning
-  // "never") is 2^30 frames, not an overflow.
+  // At least one frame; 0 (none) or an interval of over 2^30 frames is 2^30
+  // frames, not an overflow.
+  constexpr double kNever = 1073741824.0;
   frames_per_intra_ = static_cast<int>(
-      std::clamp(std::round(config_.intra_interval_s * fs), 1.0, 1073741824.0));
+      config_.intra_interval_s > 0
+          ? std::clamp(std::round(config_.intra_interval_s * fs), 1.0, kNever)
+          : kNever);
   groups_.resize(kNumJointGroups);
   const RateControllerTiming timing = header_.mode == CodecMode::kBlock
                                           ? RateControllerTiming::Block()
                                           : RateControllerTiming::LowDelay();
-  // A known length helps the controllers' means on short clips
-  // (RateController::SetEndFrame; in block mode the bucket drains into the
-  // frames left, RateControllerTiming::drain_to_end).
-  const bool low_delay = header_.mode == CodecMode::kLowDelay;
+  // A known length lands the controllers' means (RateController::
+  // SetEndFrame).
   // A fixed quantizer needs no rate control.
   const bool fixed = config_.fixed_step_index >= 0;
   for (double t : config_.group_target_bps) per_group_ |= t > 0 && !fixed;
@@ -242,9 +213,9 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
       const double t = config_.group_target_bps[static_cast<int>(g)];
       group_rate_[static_cast<int>(g)] = std::make_unique<RateController>(
           t > 0 ? t : 1e-3, fs, frames_per_intra_,
-          static_cast<int>(header_.skeleton.group_channels(g).size()), timing);
+          static_cast<int>(header_.skeleton.group_channels(g).size()),
+          config_.rate_buffer_s, timing);
       group_rate_[static_cast<int>(g)]->SetEndFrame(config_.total_frames);
-      if (low_delay) group_rate_[static_cast<int>(g)]->SetSparseRescale(true);
     }
   }
   if (!per_group_ && !fixed) {
@@ -255,7 +226,8 @@ StreamEncoder::StreamEncoder(StreamHeader header, EncoderConfig config)
       }
     }
     stream_rate_ = std::make_unique<RateController>(
-        config_.target_bps, fs, frames_per_intra_, channels, timing);
+        config_.target_bps, fs, frames_per_intra_, channels,
+        config_.rate_buffer_s, timing);
     stream_rate_->SetEndFrame(config_.total_frames);
   }
   if (header_.mode == CodecMode::kBlock) {
@@ -275,18 +247,7 @@ int StreamEncoder::HeldStep(int group, int index) const {
     return index;
   }
   const int coded = groups_[group]->coded_step();
-  if (coded < 0 || std::abs(index - coded) > kStepHold) return index;
-  // Not against a second that runs short or over: the controller's move
-  // stands. Where no second is guarded yet (the first second, a second's
-  // first packet) OnCourse is true: a move finer is held, one coarser is
-  // not.
-  if (index < coded && !stream_rate_->OnCourse(1 - kStepHoldCourse)) {
-    return index;
-  }
-  if (index > coded && stream_rate_->OnCourse(1 + kStepHoldCourse)) {
-    return index;
-  }
-  return coded;
+  return coded < 0 || std::abs(index - coded) > kStepHold ? index : coded;
 }
 
 std::string StreamEncoder::rate_warning() const {
@@ -306,6 +267,13 @@ std::string StreamEncoder::rate_warning() const {
         "%.1f s after the first second, where only intra packets cost bits; "
         "reaching about %.0f bit/s",
         rate->target_bps(), who, rate->still_seconds(), rate->measured_bps());
+  }
+  if (rate->reach() == RateController::Reach::kMissed) {
+    return absl::StrFormat(
+        "target %.0f bit/s missed by %s: the mean over the %.1f s after the "
+        "first %.1f s is %.0f bit/s",
+        rate->target_bps(), who, rate->edge_window_s(), rate->buffer_s(),
+        rate->edge_bps());
   }
   const bool above = rate->reach() == RateController::Reach::kAboveFinest;
   return absl::StrFormat(
@@ -422,6 +390,7 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
   // payload holds its step only at that one (a coarser index that the cap
   // chose stands).
   const int asked = stream_rate_ ? stream_rate_->step_index() : -1;
+  if (intra) FitIntraToCap(frame);
   const CapFit packet_fit =
       intra ? CapFit::kFits : FitPacketToCap(frame, &payloads, recon);
   for (int g = 0; g < kNumJointGroups && packet_fit != CapFit::kCoded; ++g) {
@@ -437,7 +406,6 @@ absl::Status StreamEncoder::Encode(absl::Span<const double> frame,
       groups_[g]->SkipFrame(frame.data(), recon);
       continue;
     }
-    groups_[g]->set_byte_trim(ByteTrim(g));
     const int index = StepIndex(g);
     groups_[g]->EncodeFrame(
         frame.data(), intra,
@@ -506,27 +474,13 @@ void StreamEncoder::TrackInput(absl::Span<const double> frame) {
   }
 }
 
-bool StreamEncoder::ByteTrim(int g) const {
-  // A second on course to end over 10 % short of its budget has no bits to
-  // save: its payloads keep their last bytes.
-  const RateController* rate =
-      stream_rate_ ? stream_rate_.get() : group_rate_[g].get();
-  return rate == nullptr || rate->OnCourse(kByteTrimCourse);
-}
-
 StreamEncoder::CapFit StreamEncoder::CodeUnderCap(
     RateController& rate, int channels, double* recon,
     const std::function<double(int, double*)>& code_at,
     const std::function<void()>& take_back) {
-  // Trials only when the packet could come near the cap, or when the index
-  // is far finer than the loop's (a jump on a model that may not hold
-  // there).
-  const double cap = rate.CapBits(frames_in_);
-  const bool jumped = rate.step_index() < rate.loop_index() - kTrialJump;
-  if (!jumped && cap >= 8 * rate.wanted_bits_per_frame() + 64) {
-    return CapFit::kFits;
-  }
-  // At the controller's index, kept if it fits.
+  // Every packet is tried (the bucket's bound is exact): at the
+  // controller's index, kept if it fits.
+  const double cap = rate.CapBits(1);
   const double bits = code_at(rate.step_index(), recon);
   if (bits <= cap) return CapFit::kCoded;
   take_back();
@@ -537,6 +491,47 @@ StreamEncoder::CapFit StreamEncoder::CodeUnderCap(
     return b;
   };
   return CoarsenToCap(rate, cap, bits, bits_at) ? CapFit::kFits : CapFit::kSkip;
+}
+
+void StreamEncoder::FitIntraToCap(absl::Span<const double> frame) {
+  if (header_.mode != CodecMode::kLowDelay || config_.fixed_step_index >= 0) {
+    return;
+  }
+  std::vector<double> scratch(frame.size());
+  // Group g's intra payload at `index`, coded on a copy of its encoder.
+  auto payload_at = [&](int g, int index) {
+    GroupEncoder copy(*groups_[g]);
+    std::string payload;
+    copy.EncodeFrame(frame.data(), true, index, scratch.data(), &payload);
+    return payload;
+  };
+  auto fit = [](RateController& rate,
+                const std::function<double(int)>& bits_at) {
+    const double cap = rate.CapBits(1);
+    const int index = rate.step_index();
+    if (bits_at(index) > cap) {
+      rate.CodeNextAt(NearestIndexWithin(index, {0, cap}, bits_at));
+    }
+  };
+  if (stream_rate_) {
+    fit(*stream_rate_, [&](int index) {
+      std::array<std::string, kNumJointGroups> payloads;
+      for (int g = 0; g < kNumJointGroups; ++g) {
+        if (groups_[g]) payloads[g] = payload_at(g, index);
+      }
+      return BuildPacket(true, 0, payloads).size() * 8.0;
+    });
+    return;
+  }
+  for (int g = 0; g < kNumJointGroups; ++g) {
+    if (!groups_[g] || !group_rate_[g] || !(config_.group_target_bps[g] > 0)) {
+      continue;
+    }
+    fit(*group_rate_[g], [&](int index) {
+      const std::string payload = payload_at(g, index);
+      return (payload.size() + (payload.empty() ? 0 : 1)) * 8.0;
+    });
+  }
 }
 
 StreamEncoder::CapFit StreamEncoder::FitPacketToCap(
@@ -552,7 +547,6 @@ StreamEncoder::CapFit StreamEncoder::FitPacketToCap(
         const bool asked = index == stream_rate_->step_index();
         for (int g = 0; g < kNumJointGroups; ++g) {
           if (!groups_[g]) continue;
-          groups_[g]->set_byte_trim(ByteTrim(g));
           groups_[g]->EncodeTrialFrame(frame.data(),
                                        asked ? HeldStep(g, index) : index, out,
                                        &(*payloads)[g]);
@@ -575,7 +569,6 @@ StreamEncoder::CapFit StreamEncoder::FitGroupToCap(
   return CodeUnderCap(
       *group_rate_[g], static_cast<int>(frame.size()), recon,
       [&](int index, double* out) {
-        group.set_byte_trim(ByteTrim(g));
         group.EncodeTrialFrame(frame.data(), index, out, payload);
         // What the group's controller counts: the payload and its length
         // byte.
@@ -587,45 +580,29 @@ StreamEncoder::CapFit StreamEncoder::FitGroupToCap(
 int StreamEncoder::BlockIndex(RateController& rate, int64_t first, int frames,
                               int* last_index,
                               const std::function<double(int)>& bits_at) {
-  // A block is known whole before it is coded, so it is tried (sizes
-  // only, on copies of the group encoders) at a few indices before it is
-  // coded: the index nearest a starting one whose size lands in a window
-  // (NearestIndexWithin: usually 1 to 5 trials). This keeps the seconds
-  // close to the target although a block-mode controller hears back only
-  // once per block. The windows, after the first second (in it the
-  // controller's index and 95 to 110 % of the bits wanted, to find the
-  // operating point):
-  //  - the last block of a second: the index of the block before, while
-  //    its second ends within RateController::LastBlockWindow;
-  //  - the others: the index of the block before, while the block spends
-  //    its share of the rate within kBlockShareBand.
-  // The quality for the bits is best at a constant quantizer: aiming every
-  // block at its own share moved the index between the halves of a second
-  // by 8 units and more. Measured with bench/rate_control_loss.py block
-  // (rate / fixed-quantizer rate at equal VPSNR; seconds outside 25 %;
-  // means outside 5 %): skipping intra blocks 1.627, 162 of 1160, 38 of
-  // 90; a search of +-15 indices 1.228, 24, 7 (still seconds need more);
-  // doubling steps aiming every block at 95-110 % of its share 1.244 /
-  // 1.242, 0, 1 (five sample rates 1.255, 0 of 2900, 3 of 225); with the
-  // last block keeping the index 1.216, 0, 1 (1.226, 0, 4); and the
-  // others too 1.199, 0, 0 (1.209, 0, 0).
+  // A block is known whole before it is coded, so it is tried (sizes only,
+  // on copies of the group encoders) before it is coded: the index nearest
+  // the last block's (a steady quantizer: the quality for the bits is best at
+  // a constant one) whose size lands within kBlockBand of the bits wanted,
+  // and fits the bucket (CapBits). The first second's blocks start from the
+  // loop's index and search for 95 to 110 % (the operating point), and the
+  // blocks of a file's last S seconds for 95 to 105 % (so that the mean
+  // lands).
+  const double cap = rate.CapBits(frames);
   const double wanted = rate.wanted_bits_per_frame() * frames;
-  const double fs = header_.sample_rate_hz;
-  const int64_t second = SecondOfFrame(first, fs);
-  int best;
-  if (second < 1 || *last_index < 0) {
-    best = NearestIndexWithin(rate.step_index(), {0.95 * wanted, 1.10 * wanted},
-                              bits_at);
-  } else if (first + frames == FirstFrameOfSecond(second + 1, fs)) {
-    best = NearestIndexWithin(*last_index, rate.LastBlockWindow(first, frames),
-                              bits_at);
-  } else {
-    constexpr double kShare = RateController::kBlockShareBand;
-    best = NearestIndexWithin(
-        *last_index, {(1 - kShare) * wanted, (1 + kShare) * wanted}, bits_at);
+  double lo = 1 - kBlockBand, hi = 1 + kBlockBand;
+  int best = *last_index;
+  if (SecondOfFrame(first, header_.sample_rate_hz) < 1 || *last_index < 0) {
+    lo = 0.95, hi = 1.10;
+    best = rate.step_index();
+  } else if (rate.NearTheEnd()) {
+    lo = 0.95, hi = 1.05;
   }
+  best = NearestIndexWithin(
+      best, {std::min(lo * wanted, cap), std::min(hi * wanted, cap)}, bits_at);
+  if (bits_at(best) > cap) best = NearestIndexWithin(best, {0, cap}, bits_at);
   *last_index = best;
-  rate.SetIndex(best);
+  rate.CodeNextAt(best);
   return best;
 }
 

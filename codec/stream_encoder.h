@@ -93,19 +93,23 @@ class StreamEncoder {
 
  private:
   StreamEncoder(StreamHeader header, EncoderConfig config);
-  // How a predicted low-delay packet meets its second's cap
+  // How a predicted low-delay packet meets the bucket's cap
   // (RateController::CapBits).
   enum class CapFit {
     kFits,   // code it at the controller's index (which may have moved)
     kCoded,  // coded at the controller's index by the trial and kept
     kSkip,   // does not fit even at the coarsest: nothing is sent
   };
-  // Low delay, a predicted packet under stream rate control, when its
-  // second is near the cap: codes it at the controller's index on the group
-  // encoders (EncodeTrialFrame) and keeps it if it fits (filling *payloads
-  // and the groups' channels of recon); else takes it back and moves the
-  // controller's index for it 8, 16, 32... units coarser (trials) until it
-  // fits.
+  // Low delay, an intra packet: moves the controllers' index for it (the
+  // stream's, or each group's with a target of its own) coarser until it
+  // fits their bucket (RateController::CapBits), tried on copies of the
+  // group encoders.
+  void FitIntraToCap(absl::Span<const double> frame);
+  // Low delay, a predicted packet under stream rate control: codes it at the
+  // controller's index on the group encoders (EncodeTrialFrame) and keeps it if
+  // it fits (filling *payloads and the groups' channels of recon); else takes
+  // it back and moves the controller's index for it 8, 16, 32... units coarser
+  // (trials) until it fits.
   CapFit FitPacketToCap(
       absl::Span<const double> frame,
       std::array<std::string, motion::kNumJointGroups>* payloads,
@@ -115,10 +119,6 @@ class StreamEncoder {
   // for it in this frame.
   CapFit FitGroupToCap(int g, absl::Span<const double> frame,
                        std::string* payload, double* recon);
-  // Whether group `g`'s payloads may be byte-trimmed now
-  // (GroupEncoder::set_byte_trim): not in a second on course to end over
-  // 10 % short of its budget.
-  bool ByteTrim(int g) const;
   // The two above under `rate`: code_at(index, recon) codes the packet (or
   // payload) on the encoders themselves and returns its bits, take_back()
   // undoes it. `channels`: the frame's, for the coarser tries' scratch.

@@ -7,6 +7,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "codec/rate_controller.h"
 #include "motion/status_macros.h"
 #include "server/metrics_exporter.h"
 #include "server/web/web_endpoint.h"
@@ -62,6 +63,12 @@ absl::Status ValidateServerConfig(const ServerConfig& config) {
       !std::isfinite(stream.tier.intra_interval_s)) {
     return absl::InvalidArgumentError(
         "--intra-interval must be a positive number of seconds");
+  }
+  if (!(stream.tier.rate_buffer_s >= codec::kMinRateBufferS &&
+        stream.tier.rate_buffer_s <= codec::kMaxRateBufferS)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rate-buffer must be in [", codec::kMinRateBufferS, ", ",
+                     codec::kMaxRateBufferS, "] seconds"));
   }
   if (!(stream.tier.min_intra_gap_s >= 0) ||
       !std::isfinite(stream.tier.min_intra_gap_s)) {
@@ -120,6 +127,11 @@ void AddServerFlags(CLI::App* app, ServerConfig* config) {
       ->capture_default_str();
   app->add_option("--intra-interval", stream.tier.intra_interval_s,
                   "Seconds between the encoders' regular intra frames")
+      ->capture_default_str();
+  app->add_option("--rate-buffer", stream.tier.rate_buffer_s,
+                  "The tiers' rate buffer S in seconds (0.25 to 10): every "
+                  "interval of a tier's stream spends at most its rate x (the "
+                  "interval's length + S)")
       ->capture_default_str();
   app->add_option("--min-intra-gap", stream.tier.min_intra_gap_s,
                   "Least seconds of stream time between two extra intra "

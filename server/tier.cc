@@ -21,6 +21,7 @@ absl::StatusOr<std::shared_ptr<Tier>> Tier::Create(
   config.mode = codec::CodecMode::kLowDelay;
   config.target_bps = bitrate_bps;
   config.intra_interval_s = options.intra_interval_s;
+  config.rate_buffer_s = options.rate_buffer_s;
   config.reference_pose = stream->reference_pose;
   ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamEncoder> encoder,
                    codec::StreamEncoder::Create(

@@ -50,6 +50,8 @@ struct TierOptions {
   // Least stream time between two intra frames asked for by joiners or
   // skipping subscribers.
   double min_intra_gap_s = 0.25;
+  // The encoders' rate buffer (codec::EncoderConfig::rate_buffer_s).
+  double rate_buffer_s = 2.0;
   // A subscriber's queue, in seconds of frames.
   double subscriber_queue_s = 2.0;
   // Sliding window of the quality meter and the measured rate.

@@ -178,7 +178,7 @@ TEST(CodecCliTest, BadArgumentsAreRefusedWithAMessage) {
       {"encode " + in + out + " --groups ''", "names no group"},
       {"encode " + in + out + " --rate 0", "is not positive"},
       {"encode " + in + out + " --rate -5", "is not positive"},
-      {"encode " + in + out + " --intra-interval 0", "must be positive"},
+      {"encode " + in + out + " --intra-interval -1", "0 (none) or positive"},
       {"encode " + in + out + " --group-rates left_hand=x", "--group-rates"},
       {"encode " + in + " -o " + Quoted(dir / "no" / "such" / "dir.mcs"),
        "dir.mcs"},
