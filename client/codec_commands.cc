@@ -157,7 +157,7 @@ void AddEncodeCommand(CLI::App& app) {
       "the finest does, so that the mean after the first second missed 5 % "
       "or a second after the first two missed 25 %).");
   static std::string in, out, mode = "low-delay", groups = "all", group_rates;
-  static double rate = 4000, intra_s = 1.0, step = 0, rate_buffer_s = 2.0;
+  static double rate = 4000, intra_s = 0, step = 0, rate_buffer_s = 2.0;
   cmd->add_option("IN", in, "BVH file")->required();
   cmd->add_option("-o,--out", out, ".mcs file to write")->required();
   cmd->add_option("--rate", rate,
@@ -195,7 +195,8 @@ void AddEncodeCommand(CLI::App& app) {
                   "on the target")
       ->capture_default_str();
   cmd->add_option("--intra-interval", intra_s,
-                  "Seconds between intra frames (where decoding can start)")
+                  "Seconds between intra frames (where decoding can start, "
+                  "for seeking); 0: only the first frame")
       ->capture_default_str();
   cmd->callback([] {
     codec::EncoderConfig config;

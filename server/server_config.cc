@@ -59,10 +59,10 @@ absl::Status ValidateServerConfig(const ServerConfig& config) {
     return absl::InvalidArgumentError(
         "--subscriber-queue must be a positive number of seconds");
   }
-  if (!(stream.tier.intra_interval_s > 0) ||
+  if (!(stream.tier.intra_interval_s >= 0) ||
       !std::isfinite(stream.tier.intra_interval_s)) {
     return absl::InvalidArgumentError(
-        "--intra-interval must be a positive number of seconds");
+        "--intra-interval must be 0 (none) or a positive number of seconds");
   }
   if (!(stream.tier.rate_buffer_s >= codec::kMinRateBufferS &&
         stream.tier.rate_buffer_s <= codec::kMaxRateBufferS)) {
@@ -126,7 +126,9 @@ void AddServerFlags(CLI::App* app, ServerConfig* config) {
                   "subscriber skips to the next intra frame and gets a gap")
       ->capture_default_str();
   app->add_option("--intra-interval", stream.tier.intra_interval_s,
-                  "Seconds between the encoders' regular intra frames")
+                  "Seconds between the encoders' regular intra frames; 0: "
+                  "none, an intra frame only where a subscriber needs one "
+                  "(its first packet, a late join, a skip)")
       ->capture_default_str();
   app->add_option("--rate-buffer", stream.tier.rate_buffer_s,
                   "The tiers' rate buffer S in seconds (0.25 to 10): every "

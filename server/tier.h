@@ -46,7 +46,9 @@
 namespace mocast::server {
 
 struct TierOptions {
-  double intra_interval_s = 1.0;
+  // Seconds between periodic intra frames; 0: none, intra frames only where
+  // asked for (the first packet, joins, skips).
+  double intra_interval_s = 0;
   // Least stream time between two intra frames asked for by joiners or
   // skipping subscribers.
   double min_intra_gap_s = 0.25;
