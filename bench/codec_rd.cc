@@ -57,8 +57,11 @@ constexpr std::array<double, 3> kLevelsDb = {35, 45, 55};
 constexpr int kSummaryLevel = 1;  // 45 dB
 constexpr double kResampleHz = 30;
 
-// mocast at a target rate (what a stream gets), and at a fixed quantizer
-// ("-cq", constant quality: swept over the step like the baselines).
+// mocast at a target rate (what a stream gets: the rate bucket, S = 2 s,
+// and an intra packet every 1 s), at a fixed quantizer ("-cq", constant
+// quality: swept over the step like the baselines), and at a target rate
+// with intra packets on demand ("-od": only the first, the live tiers'
+// default).
 enum Codec {
   kRaw,
   kP,
@@ -68,6 +71,8 @@ enum Codec {
   kBlock,
   kLowDelayCq,
   kBlockCq,
+  kLowDelayOd,
+  kBlockOd,
   kNumCodecs
 };
 constexpr std::array<const char*, kNumCodecs> kCodecNames = {
@@ -78,7 +83,9 @@ constexpr std::array<const char*, kNumCodecs> kCodecNames = {
     "mocast-low-delay",
     "mocast-block",
     "mocast-low-delay-cq",
-    "mocast-block-cq"};
+    "mocast-block-cq",
+    "mocast-low-delay-od",
+    "mocast-block-od"};
 
 using Levels = std::array<std::optional<double>, kLevelsDb.size()>;
 
@@ -105,6 +112,8 @@ struct Result {
   Levels block_over_min_p_d16;
   Levels ld_cq_over_p;
   Levels block_cq_over_min_p_d16;
+  Levels ld_od_over_p;
+  Levels block_od_over_min_p_d16;
   double seconds = 0;
   absl::Status status;
 };
@@ -181,13 +190,15 @@ absl::StatusOr<RdPoint> RunBaseline(Codec codec, const motion::Clip& clip,
 }
 
 // mocast at `target` bit/s, or with `step_degrees` > 0 at the fixed
-// quantizer nearest that step.
+// quantizer nearest that step; `intra_s`: the intra interval (0: on demand).
 absl::StatusOr<RdPoint> RunMocast(codec::CodecMode mode,
                                   const motion::Clip& clip, double target,
-                                  double step_degrees = 0) {
+                                  double step_degrees = 0,
+                                  double intra_s = 1.0) {
   codec::EncoderConfig config;
   config.mode = mode;
   config.target_bps = target;
+  config.intra_interval_s = intra_s;
   if (step_degrees > 0) {
     config.fixed_step_index = codec::IndexForStep(step_degrees);
   }
@@ -220,15 +231,19 @@ absl::Status RunJob(const Job& job, const Grids& grids, Result* result) {
         std::numeric_limits<double>::infinity()}});
   for (auto& level : raw.bps) level = raw.sweep[0].point.bps;
 
-  for (Codec c : {kP, kD16, kZstd, kLowDelay, kBlock, kLowDelayCq, kBlockCq}) {
+  for (Codec c : {kP, kD16, kZstd, kLowDelay, kBlock, kLowDelayCq, kBlockCq,
+                  kLowDelayOd, kBlockOd}) {
     absl::StatusOr<std::vector<SweepPoint>> sweep;
-    const codec::CodecMode mode = c == kLowDelay || c == kLowDelayCq
-                                      ? codec::CodecMode::kLowDelay
-                                      : codec::CodecMode::kBlock;
-    if (c == kLowDelay || c == kBlock) {
-      sweep = SweepToBracket(
-          grids.targets, grids.target_start, low, high,
-          [&](double target) { return RunMocast(mode, clip, target); });
+    const codec::CodecMode mode =
+        c == kLowDelay || c == kLowDelayCq || c == kLowDelayOd
+            ? codec::CodecMode::kLowDelay
+            : codec::CodecMode::kBlock;
+    if (c == kLowDelay || c == kBlock || c == kLowDelayOd || c == kBlockOd) {
+      const double intra_s = c == kLowDelayOd || c == kBlockOd ? 0.0 : 1.0;
+      sweep = SweepToBracket(grids.targets, grids.target_start, low, high,
+                             [&](double target) {
+                               return RunMocast(mode, clip, target, 0, intra_s);
+                             });
     } else if (c == kLowDelayCq || c == kBlockCq) {
       sweep = SweepToBracket(
           grids.steps, grids.step_start, low, high,
@@ -264,6 +279,9 @@ absl::Status RunJob(const Job& job, const Grids& grids, Result* result) {
     result->ld_cq_over_p[l] = Ratio(result->curves[kLowDelayCq].bps[l], p);
     result->block_cq_over_min_p_d16[l] =
         Ratio(result->curves[kBlockCq].bps[l], best);
+    result->ld_od_over_p[l] = Ratio(result->curves[kLowDelayOd].bps[l], p);
+    result->block_od_over_min_p_d16[l] =
+        Ratio(result->curves[kBlockOd].bps[l], best);
   }
   return absl::OkStatus();
 }
@@ -284,7 +302,17 @@ std::string RateLabel(const Result& r) {
 
 // The four ratios of a clip: mocast (at a target rate, or at a fixed
 // quantizer) over P (low-delay) or over min(P, D16) (block).
-enum class RatioKind { kLowDelay, kBlock, kLowDelayCq, kBlockCq };
+enum class RatioKind {
+  kLowDelay,
+  kBlock,
+  kLowDelayCq,
+  kBlockCq,
+  kLowDelayOd,
+  kBlockOd
+};
+constexpr std::array<RatioKind, 6> kRatioKinds = {
+    RatioKind::kLowDelay, RatioKind::kBlock,      RatioKind::kLowDelayCq,
+    RatioKind::kBlockCq,  RatioKind::kLowDelayOd, RatioKind::kBlockOd};
 
 const char* RatioName(RatioKind kind) {
   switch (kind) {
@@ -296,6 +324,10 @@ const char* RatioName(RatioKind kind) {
       return "low-delay-cq / P";
     case RatioKind::kBlockCq:
       return "block-cq / min(P, D16)";
+    case RatioKind::kLowDelayOd:
+      return "low-delay-od / P";
+    case RatioKind::kBlockOd:
+      return "block-od / min(P, D16)";
   }
   return "";
 }
@@ -310,6 +342,10 @@ const Levels& RatioLevels(const Result& r, RatioKind kind) {
       return r.ld_cq_over_p;
     case RatioKind::kBlockCq:
       return r.block_cq_over_min_p_d16;
+    case RatioKind::kLowDelayOd:
+      return r.ld_od_over_p;
+    case RatioKind::kBlockOd:
+      return r.block_od_over_min_p_d16;
   }
   return r.ld_over_p;
 }
@@ -335,8 +371,7 @@ void PrintResult(const Result& r) {
       std::printf("   %zu\n", curve.sweep.size());
     }
   }
-  for (RatioKind kind : {RatioKind::kLowDelay, RatioKind::kBlock,
-                         RatioKind::kLowDelayCq, RatioKind::kBlockCq}) {
+  for (RatioKind kind : kRatioKinds) {
     std::printf("  %-28s", RatioName(kind));
     for (const auto& v : RatioLevels(r, kind)) {
       std::printf(" %11s", Cell(v, "%.3f").c_str());
@@ -396,16 +431,20 @@ struct SummaryRow {
 std::vector<SummaryRow> SummaryRows() {
   using K = RatioKind;
   return {
-      {"low-delay / P, 30 Hz", Set::k30Hz, K::kLowDelay, 1.0 / 3},
-      {"low-delay / P, native", Set::kNative, K::kLowDelay, std::nullopt},
+      {"low-delay / P, 30 Hz", Set::k30Hz, K::kLowDelay, 0.5},
+      {"low-delay / P, native", Set::kNative, K::kLowDelay, 0.5},
       {"block / min(P, D16), 30 Hz", Set::k30Hz, K::kBlock, 1.0 / 3},
       {"block / min(P, D16), native", Set::kNative, K::kBlock, 1.0 / 4},
       {"block / min(P, D16), native > 30 Hz", Set::kNativeAbove30, K::kBlock,
        1.0 / 4},
-      {"low-delay-cq / P, 30 Hz", Set::k30Hz, K::kLowDelayCq, 1.0 / 3},
-      {"low-delay-cq / P, native", Set::kNative, K::kLowDelayCq, std::nullopt},
+      {"low-delay-cq / P, 30 Hz", Set::k30Hz, K::kLowDelayCq, 0.5},
+      {"low-delay-cq / P, native", Set::kNative, K::kLowDelayCq, 0.5},
       {"block-cq / min(P, D16), 30 Hz", Set::k30Hz, K::kBlockCq, 1.0 / 3},
       {"block-cq / min(P, D16), native", Set::kNative, K::kBlockCq, 1.0 / 4},
+      {"low-delay-od / P, 30 Hz", Set::k30Hz, K::kLowDelayOd, 0.5},
+      {"low-delay-od / P, native", Set::kNative, K::kLowDelayOd, 0.5},
+      {"block-od / min(P, D16), 30 Hz", Set::k30Hz, K::kBlockOd, 1.0 / 3},
+      {"block-od / min(P, D16), native", Set::kNative, K::kBlockOd, 1.0 / 4},
   };
 }
 
@@ -502,6 +541,9 @@ nlohmann::json ToJson(const std::vector<Result>& results, bool quick,
       j["low_delay_cq_over_p"][level] = JsonNumber(r.ld_cq_over_p[l]);
       j["block_cq_over_min_p_d16"][level] =
           JsonNumber(r.block_cq_over_min_p_d16[l]);
+      j["low_delay_od_over_p"][level] = JsonNumber(r.ld_od_over_p[l]);
+      j["block_od_over_min_p_d16"][level] =
+          JsonNumber(r.block_od_over_min_p_d16[l]);
     }
     out["runs"].push_back(j);
   }
