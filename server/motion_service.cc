@@ -8,6 +8,7 @@
 #include "motion/status_macros.h"
 #include "server/publish_reactor.h"
 #include "server/status_convert.h"
+#include "server/subscribe_many_reactor.h"
 #include "server/subscribe_reactor.h"
 #include "server/watch_stats_reactor.h"
 #include "server/wire_convert.h"
@@ -82,6 +83,40 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* MotionService::Subscribe(
       Admit(context, Role::kSubscribe, request.stream());
   if (!auth.ok()) return new Refused(auth.status());
   return new SubscribeReactor(hub_, request, *std::move(auth));
+}
+
+grpc::ServerWriteReactor<grpc::ByteBuffer>* MotionService::SubscribeMany(
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* serialized) {
+  using Refused = RefusedReactor<grpc::ServerWriteReactor<grpc::ByteBuffer>>;
+  v1::SubscribeManyRequest request;
+  grpc::ByteBuffer buffer(*serialized);  // shares the slices
+  if (!grpc::SerializationTraits<v1::SubscribeManyRequest>::Deserialize(
+           &buffer, &request)
+           .ok()) {
+    return new Refused(
+        absl::InvalidArgumentError("the SubscribeManyRequest does not parse"));
+  }
+  absl::StatusOr<std::unique_ptr<CallAuth>> auth = Authenticate(context);
+  if (!auth.ok()) return new Refused(auth.status());
+  absl::StatusOr<std::vector<SubscribeOptions>> streams =
+      SubscribeManyOptionsFromProto(request);
+  if (!streams.ok()) return new Refused(streams.status());
+  // One CallAuth per stream: each is tracked, and withdrawn, on its own.
+  std::vector<std::unique_ptr<CallAuth>> auths;
+  if (*auth != nullptr) {
+    for (const SubscribeOptions& stream : *streams) {
+      if (absl::Status status =
+              (*auth)->Permit(Role::kSubscribe, stream.stream);
+          !status.ok()) {
+        return new Refused(status);
+      }
+      auths.push_back(
+          std::make_unique<CallAuth>(authorizer_, (*auth)->identity()));
+    }
+  }
+  return new SubscribeManyReactor(hub_, *std::move(streams),
+                                  static_cast<int>(request.max_delay_ms()),
+                                  std::move(auths));
 }
 
 grpc::ServerUnaryReactor* MotionService::ListStreams(

@@ -1,8 +1,9 @@
 // MotionService: the gRPC service mocast.v1.MotionService, a thin adapter
 // over the stream hub: each streaming RPC gets its reactor
 // (server/publish_reactor.h, server/subscribe_reactor.h,
-// server/watch_stats_reactor.h); the unary ones answer from the hub's
-// statistics. Errors reach the wire through ToGrpcStatus only.
+// server/subscribe_many_reactor.h, server/watch_stats_reactor.h); the unary
+// ones answer from the hub's statistics. Errors reach the wire through
+// ToGrpcStatus only.
 //
 // With an authorizer, every call is authenticated first (UNAUTHENTICATED)
 // and checked for its role on its stream (PERMISSION_DENIED); ListStreams
@@ -23,10 +24,12 @@
 
 namespace mocast::server {
 
-// Subscribe is raw: its reactor writes pre-serialized responses.
+// Subscribe and SubscribeMany are raw: their reactors write pre-serialized
+// responses.
 class MotionService final
-    : public v1::MotionService::WithRawCallbackMethod_Subscribe<
-          v1::MotionService::CallbackService> {
+    : public v1::MotionService::WithRawCallbackMethod_SubscribeMany<
+          v1::MotionService::WithRawCallbackMethod_Subscribe<
+              v1::MotionService::CallbackService>> {
  public:
   // `authorizer` null: every call is let in.
   MotionService(StreamHub* hub, StatsTicker* ticker,
@@ -38,6 +41,12 @@ class MotionService final
       v1::PublishResponse* response) override;
 
   grpc::ServerWriteReactor<grpc::ByteBuffer>* Subscribe(
+      grpc::CallbackServerContext* context,
+      const grpc::ByteBuffer* request) override;
+
+  // Several streams on one call (server/subscribe_many_reactor.h); each
+  // stream is admitted as a Subscribe call would be.
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* SubscribeMany(
       grpc::CallbackServerContext* context,
       const grpc::ByteBuffer* request) override;
 

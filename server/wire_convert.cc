@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "google/protobuf/io/coded_stream.h"
 #include "motion/status_macros.h"
 #include "proto/convert.h"
 
@@ -180,6 +181,89 @@ void StatsToProto(const StreamStats& stats, v1::StreamStats* out) {
     proto::QualityToProto("all", tier.all, t->mutable_all());
     t->mutable_all()->set_still(tier.all.still);
   }
+}
+
+absl::StatusOr<std::vector<SubscribeOptions>> SubscribeManyOptionsFromProto(
+    const v1::SubscribeManyRequest& request) {
+  if (request.streams().empty()) {
+    return absl::InvalidArgumentError("SubscribeMany names no stream");
+  }
+  if (request.streams_size() > kMaxStreamsPerCall) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("SubscribeMany names ", request.streams_size(),
+                     " streams, over the most, ", kMaxStreamsPerCall));
+  }
+  if (request.max_delay_ms() > kMaxDelayMs) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_delay_ms ", request.max_delay_ms(),
+                     " is over the most, ", kMaxDelayMs));
+  }
+  std::vector<SubscribeOptions> streams;
+  for (int i = 0; i < request.streams_size(); ++i) {
+    const v1::SubscribeRequest& stream = request.streams(i);
+    const std::string where =
+        absl::StrCat("streams[", i, "] (\"", stream.stream(), "\"): ");
+    if (stream.max_delay_ms() != 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          where, "max_delay_ms must be 0 (the call's max_delay_ms applies)"));
+    }
+    absl::StatusOr<SubscribeOptions> options =
+        SubscribeOptionsFromProto(stream);
+    if (!options.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(where, options.status().message()));
+    }
+    streams.push_back(*std::move(options));
+  }
+  return streams;
+}
+
+namespace {
+
+using google::protobuf::io::CodedOutputStream;
+
+// Wire tags: SubscribeManyResponse.messages (1), StreamMessage.index (1),
+// .response (2) and .end (3), each varint or length-delimited.
+constexpr uint8_t kMessagesTag = (1 << 3) | 2;
+constexpr uint8_t kIndexTag = (1 << 3) | 0;
+constexpr uint8_t kResponseTag = (2 << 3) | 2;
+
+}  // namespace
+
+size_t AppendStreamMessage(uint32_t index, const grpc::Slice& response,
+                           std::vector<grpc::Slice>* slices) {
+  const auto size = static_cast<uint32_t>(response.size());
+  // The entry: index (proto3 leaves out a 0, as protobuf does), then the
+  // response's tag and length, then its bytes.
+  const uint32_t index_size =
+      index == 0 ? 0 : 1 + CodedOutputStream::VarintSize32(index);
+  const uint32_t entry =
+      index_size + 1 + CodedOutputStream::VarintSize32(size) + size;
+  // At most 18 bytes: gRPC keeps a slice that small inline, unallocated.
+  uint8_t head[20];
+  uint8_t* p = head;
+  *p++ = kMessagesTag;
+  p = CodedOutputStream::WriteVarint32ToArray(entry, p);
+  if (index != 0) {
+    *p++ = kIndexTag;
+    p = CodedOutputStream::WriteVarint32ToArray(index, p);
+  }
+  *p++ = kResponseTag;
+  p = CodedOutputStream::WriteVarint32ToArray(size, p);
+  const auto head_size = static_cast<size_t>(p - head);
+  slices->emplace_back(head, head_size);
+  slices->push_back(response);
+  return head_size + size;
+}
+
+grpc::Slice StreamEndMessage(uint32_t index, int code,
+                             const std::string& message) {
+  v1::SubscribeManyResponse response;
+  v1::StreamMessage* entry = response.add_messages();
+  entry->set_index(index);
+  entry->mutable_end()->set_code(code);
+  entry->mutable_end()->set_message(message);
+  return grpc::Slice(response.SerializeAsString());
 }
 
 }  // namespace mocast::server
