@@ -140,10 +140,18 @@ SubscribeManyReactor::Action SubscribeManyReactor::Next() {
   for (Pending& p : pending_) {
     if (p.end) {
       slices.push_back(std::move(p.bytes));
-    } else {
-      AppendStreamMessage(p.index, p.bytes, &slices);
-      in_flight_.push_back(p.index);
+      continue;
     }
+    AppendStreamMessage(p.index, p.bytes, &slices);
+    in_flight_.push_back(p.index);
+    // And whatever else the stream has queued: a stream's messages keep
+    // up with it however few writes the call gets.
+    const Entry& entry = entries_[p.index];
+    entry.subscriber->WriteQueued(
+        kMaxBatchPackets, [&](const OutboundMessage& message) {
+          return AppendStreamMessage(
+              p.index, SerializedMessage(message, entry.format), &slices);
+        });
   }
   pending_.clear();
   response_ = grpc::ByteBuffer(slices.data(), slices.size());

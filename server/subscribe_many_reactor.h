@@ -2,10 +2,11 @@
 // streams on one call. Each stream is a Subscriber of its own (its queue,
 // skips, late join, limits and auth as a Subscribe call's), whose sink is
 // this call: a message a Subscriber writes waits in the call until the
-// call's next response, and the Subscriber hears that its write is done
-// when that response is. So one response carries at most one message per
-// stream, whatever each stream had ready when the previous response was
-// written: under load, one tick of every stream.
+// call's next response, which also takes the rest of that stream's queue
+// (Subscriber::WriteQueued), and the Subscriber hears that its write is
+// done when that response is. So one response carries whatever every
+// stream had ready when the previous one was written: under load, a tick
+// of every stream, and a stream keeps up however few writes the call gets.
 //
 // With max_delay_ms the call holds its messages until the oldest is due
 // (its packet's ingest + max_delay_ms - kFlushMargin), on one grpc::Alarm.

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <utility>
+#include <vector>
 
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
@@ -83,7 +84,30 @@ void Subscriber::Kick() {
     return;
   }
   const size_t bytes = sink->WriteMessage(message);
-  if (counters == nullptr) return;
+  if (counters != nullptr) CountSent(counters.get(), std::move(message), bytes);
+}
+
+void Subscriber::WriteQueued(
+    int max, absl::FunctionRef<size_t(const OutboundMessage&)> write) {
+  std::vector<OutboundMessage> messages;
+  std::shared_ptr<DeliveryCounters> counters;
+  {
+    absl::MutexLock lock(&mu_);
+    if (!writing_ || finish_called_ || queue_ == nullptr) return;
+    while (!queue_->empty() && static_cast<int>(messages.size()) < max) {
+      messages.push_back(queue_->Pop());
+    }
+    counters = counters_;
+  }
+  for (OutboundMessage& message : messages) {
+    const size_t bytes = write(message);
+    if (counters != nullptr)
+      CountSent(counters.get(), std::move(message), bytes);
+  }
+}
+
+void Subscriber::CountSent(DeliveryCounters* counters, OutboundMessage message,
+                           size_t bytes) {
   if (message.kind == OutboundMessage::Kind::kPacket) {
     message.batch.push_back(message.packet);
   } else if (message.kind != OutboundMessage::Kind::kBatch) {

@@ -24,6 +24,7 @@
 #include <string>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/functional/function_ref.h"
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
 #include "codec/codec_config.h"
@@ -100,6 +101,15 @@ class Subscriber {
   // subscriber must Kick() it again then (Tier's flush alarm does).
   void Kick();
 
+  // For a sink that writes several messages of the subscription at once
+  // (SubscribeMany): while a write is in flight, takes up to `max` queued
+  // messages, in order, to go with it: `write` puts each one in that write
+  // and returns its bytes, and each is counted as sent, as Kick() counts
+  // its message. Not for a subscription with max_delay_ms. `write` is
+  // called with no lock of the Subscriber held.
+  void WriteQueued(int max,
+                   absl::FunctionRef<size_t(const OutboundMessage&)> write);
+
   // Ends after the queued messages are written. The first of End/Abort
   // decides the status, except that Abort drops what is queued.
   void End(const absl::Status& status);
@@ -111,6 +121,10 @@ class Subscriber {
   void OnDone();
 
  private:
+  // Counts a message written with `bytes` into the tier's counters.
+  static void CountSent(DeliveryCounters* counters, OutboundMessage message,
+                        size_t bytes);
+
   const SubscribeOptions options_;
   absl::Mutex mu_;
   SubscriberSink* sink_ ABSL_GUARDED_BY(mu_);  // null after OnDone

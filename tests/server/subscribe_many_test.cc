@@ -191,12 +191,13 @@ TEST(SubscribeManyTest, EachEntryGetsWhatItsSubscribeCallGetsByteForByte) {
   for (const auto& [index, end] : ends) {
     EXPECT_EQ(end.code(), 0) << index << ": " << end.message();
   }
-  // At most one message of a stream per response, and none after its end.
+  // No message of a stream after its end.
+  std::map<uint32_t, bool> ended;
   for (const auto& r : m.responses) {
-    std::map<uint32_t, int> per_stream;
     for (const auto& e : r.messages()) {
       EXPECT_LT(e.index(), 3u);
-      EXPECT_EQ(++per_stream[e.index()], 1) << "stream " << e.index();
+      EXPECT_FALSE(ended[e.index()]) << "stream " << e.index();
+      if (e.has_end()) ended[e.index()] = true;
     }
   }
   const int frames = clip.num_frames();
@@ -339,6 +340,16 @@ TEST(SubscribeManyTest, ASlowCallSkipsPerStreamAndResumesAtIntraPackets) {
     EXPECT_EQ(std::adjacent_find(seq.begin(), seq.end()), seq.end());
   }
   EXPECT_EQ(m.Ends().size(), 2u);
+  // What a stream had queued while the call was stalled went in one
+  // response, not one message per response.
+  size_t most = 0;
+  for (const auto& r : m.responses) {
+    std::map<uint32_t, size_t> per_stream;
+    for (const auto& e : r.messages()) {
+      most = std::max(most, ++per_stream[e.index()]);
+    }
+  }
+  EXPECT_GT(most, 1u);
 }
 
 TEST(SubscribeManyTest, BadRequestsAreRefusedNamingTheStream) {
@@ -485,24 +496,27 @@ TEST(SubscribeManyTest, MaxDelayCoalescesTheStreamsAndHoldsNoFrameTooLong) {
 
   const ManyReceived& m = many.Wait();
   ASSERT_TRUE(m.status.ok()) << m.status.error_message();
-  int with_packets = 0, with_both = 0;
+  int with_packets = 0, with_both = 0, packets = 0;
   for (size_t r = 0; r < m.responses.size(); ++r) {
-    int packets = 0;
+    bool stream_has[2] = {false, false};
     for (const auto& e : m.responses[r].messages()) {
-      if (!e.response().has_packet()) continue;
+      if (!e.response().has_packet() || e.index() > 1) continue;
       ++packets;
+      stream_has[e.index()] = true;
       EXPECT_LE(m.received_us[r] - e.response().packet().capture_time_us(),
                 kDelayMs * 1000 + kSlackUs)
           << "stream " << e.index() << " frame "
           << e.response().packet().first_sequence();
     }
-    if (packets > 0) ++with_packets;
-    if (packets == 2) ++with_both;
+    if (stream_has[0] || stream_has[1]) ++with_packets;
+    if (stream_has[0] && stream_has[1]) ++with_both;
   }
   // The publisher sends both streams' frames together: nearly every
-  // response with a packet carries both.
+  // response with a packet carries both, and several ticks of them (at
+  // 30 Hz and 100 ms, about 3).
   EXPECT_GT(with_both, with_packets * 3 / 4)
       << with_both << " of " << with_packets;
+  EXPECT_GT(packets, 3 * with_packets) << packets << " in " << with_packets;
   for (uint32_t i = 0; i < 2; ++i) {
     const std::vector<uint64_t> seq = PacketSequences(m.Stream(i));
     ASSERT_FALSE(seq.empty());
