@@ -12,6 +12,13 @@
 //   nats-raw      each publisher on its own subject, the raw float32 frame
 //   nats-packet   the same, carrying mocast's low-delay packet of the tier
 //                 (codec::StreamEncoder in the publisher)
+// and in the viewer layout (PxV: V viewers, each watching all P streams on
+// one call or subscription; P x V subscriber streams):
+//   mocast-v      one SubscribeMany call per viewer, max_delay_ms 0
+//   mocast-v-b50  the same with max_delay_ms 50
+//   nats-raw-v    one subscription per viewer on every publisher's subject
+//                 (a wildcard), the raw float32 frame, one message a frame
+//   nats-packet-v the same carrying mocast's packets
 // NATS messages and mocast packets carry the same 16 bytes of metadata
 // (sequence, capture time) beside their payload.
 //
@@ -312,7 +319,38 @@ int FreePort() {
 
 // ---- Options and results ----
 
-enum class System { kMocast, kMocastBatched, kNatsRaw, kNatsPacket };
+enum class System {
+  kMocast,
+  kMocastBatched,
+  kNatsRaw,
+  kNatsPacket,
+  kMocastViewer,
+  kMocastViewerBatched,
+  kNatsRawViewer,
+  kNatsPacketViewer,
+};
+
+constexpr System kAllSystems[] = {
+    System::kMocast,        System::kMocastBatched,
+    System::kNatsRaw,       System::kNatsPacket,
+    System::kMocastViewer,  System::kMocastViewerBatched,
+    System::kNatsRawViewer, System::kNatsPacketViewer};
+
+bool IsMocast(System s) {
+  return s == System::kMocast || s == System::kMocastBatched ||
+         s == System::kMocastViewer || s == System::kMocastViewerBatched;
+}
+// The viewer layout: one call (subscription) per viewer for all streams.
+bool IsViewer(System s) {
+  return s == System::kMocastViewer || s == System::kMocastViewerBatched ||
+         s == System::kNatsRawViewer || s == System::kNatsPacketViewer;
+}
+bool IsBatched(System s) {
+  return s == System::kMocastBatched || s == System::kMocastViewerBatched;
+}
+bool IsRaw(System s) {
+  return s == System::kNatsRaw || s == System::kNatsRawViewer;
+}
 
 const char* SystemName(System s) {
   switch (s) {
@@ -324,6 +362,14 @@ const char* SystemName(System s) {
       return "nats-raw";
     case System::kNatsPacket:
       return "nats-packet";
+    case System::kMocastViewer:
+      return "mocast-v";
+    case System::kMocastViewerBatched:
+      return "mocast-v-b50";
+    case System::kNatsRawViewer:
+      return "nats-raw-v";
+    case System::kNatsPacketViewer:
+      return "nats-packet-v";
   }
   return "?";
 }
@@ -576,6 +622,92 @@ class MocastSubscriber final
   std::string error_;
 };
 
+// A viewer: one SubscribeMany call for every stream.
+class MocastViewer final
+    : public grpc::ClientReadReactor<v1::SubscribeManyResponse> {
+ public:
+  MocastViewer(v1::MotionService::Stub* stub, v1::SubscribeManyRequest request,
+               Counters* counters)
+      : request_(std::move(request)),
+        counters_(counters),
+        next_sequence_(request_.streams_size(), 0) {
+    stub->async()->SubscribeMany(&context_, &request_, this);
+    StartRead(&response_);
+    StartCall();
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) return;
+    const int64_t now = NowUs();
+    // The response's bytes count with its first frame.
+    size_t bytes = response_.ByteSizeLong();
+    for (const v1::StreamMessage& m : response_.messages()) {
+      if (m.index() >= next_sequence_.size()) continue;
+      uint64_t& next = next_sequence_[m.index()];
+      if (m.has_end()) {
+        if (m.end().code() != 0) counters_->errors.fetch_add(1);
+        continue;
+      }
+      const v1::SubscribeResponse& r = m.response();
+      switch (r.kind_case()) {
+        case v1::SubscribeResponse::kStart:
+          next = r.start().first_sequence();
+          break;
+        case v1::SubscribeResponse::kPacket: {
+          const v1::Packet& packet = r.packet();
+          if (packet.first_sequence() > next) {
+            counters_->Skip(packet.first_sequence() - next);
+          }
+          next = packet.last_sequence() + 1;
+          counters_->Add(packet.last_sequence() - packet.first_sequence() + 1,
+                         bytes, now - packet.capture_time_us());
+          bytes = 0;
+          break;
+        }
+        case v1::SubscribeResponse::kGap:
+          counters_->Skip(r.gap().frames_skipped());
+          next = r.gap().resume_sequence();
+          break;
+        default:
+          break;
+      }
+    }
+    StartRead(&response_);
+  }
+
+  void OnDone(const grpc::Status& status) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!status.ok() && status.error_code() != grpc::StatusCode::CANCELLED) {
+      counters_->errors.fetch_add(1);
+      error_ = status.error_message();
+    }
+    done_ = true;
+    cv_.notify_all();
+  }
+
+  void Cancel() { context_.TryCancel(); }
+  bool WaitDone(absl::Duration timeout) {
+    std::unique_lock<std::mutex> lock(mu_);
+    return cv_.wait_for(lock, absl::ToChronoMilliseconds(timeout),
+                        [this] { return done_; });
+  }
+  std::string error() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return error_;
+  }
+
+ private:
+  v1::SubscribeManyRequest request_;
+  Counters* counters_;
+  grpc::ClientContext context_;
+  v1::SubscribeManyResponse response_;
+  std::vector<uint64_t> next_sequence_;  // per stream
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  std::string error_;
+};
+
 // ---- NATS ----
 
 struct NatsSubscriber {
@@ -604,6 +736,40 @@ void OnNatsMessage(natsConnection*, natsSubscription*, natsMsg* msg,
     s->started = true;
     s->next_sequence = sequence + 1;
     s->counters->Add(1, static_cast<uint64_t>(length), now - capture);
+  }
+  natsMsg_Destroy(msg);
+}
+
+// A viewer: one subscription on every publisher's subject ("load.*"); the
+// sequence is followed per subject.
+struct NatsViewer {
+  Counters* counters = nullptr;
+  std::vector<uint64_t> next_sequence;  // per publisher
+  std::vector<bool> started;
+  natsSubscription* sub = nullptr;
+};
+
+void OnNatsViewerMessage(natsConnection*, natsSubscription*, natsMsg* msg,
+                         void* closure) {
+  auto* v = static_cast<NatsViewer*>(closure);
+  const int64_t now = NowUs();
+  const int length = natsMsg_GetDataLength(msg);
+  const char* subject = natsMsg_GetSubject(msg);
+  int p = -1;
+  if (length >= kMetaBytes && subject != nullptr &&
+      std::strncmp(subject, "load.", 5) == 0 &&
+      absl::SimpleAtoi(subject + 5, &p) && p >= 0 &&
+      p < static_cast<int>(v->next_sequence.size())) {
+    uint64_t sequence;
+    int64_t capture;
+    std::memcpy(&sequence, natsMsg_GetData(msg), 8);
+    std::memcpy(&capture, natsMsg_GetData(msg) + 8, 8);
+    if (v->started[p] && sequence > v->next_sequence[p]) {
+      v->counters->Skip(sequence - v->next_sequence[p]);
+    }
+    v->started[p] = true;
+    v->next_sequence[p] = sequence + 1;
+    v->counters->Add(1, static_cast<uint64_t>(length), now - capture);
   }
   natsMsg_Destroy(msg);
 }
@@ -639,7 +805,7 @@ class Runner {
     std::fprintf(stderr, "load: %s %s (%d subscribers): starting\n",
                  SystemName(system), shape.label().c_str(),
                  shape.subscribers());
-    if (system == System::kMocast || system == System::kMocastBatched) {
+    if (IsMocast(system)) {
       RunMocast(system, shape, seconds, &r);
     } else {
       RunNats(system, shape, seconds, &r);
@@ -775,14 +941,33 @@ class Runner {
           std::make_unique<MocastPublisher>(stubs[0].get(), header));
     }
     std::vector<std::unique_ptr<MocastSubscriber>> subscribers;
+    std::vector<std::unique_ptr<MocastViewer>> viewers;
+    auto Request = [&](int p) {
+      v1::SubscribeRequest request;
+      request.set_stream(absl::StrCat("load-", p));
+      request.set_target_bitrate_bps(options_.tier_bps);
+      request.set_delivery(v1::ENCODED);
+      request.set_wait_for_stream(true);
+      return request;
+    };
     for (int s = 0; s < shape.per_stream; ++s) {
+      if (IsViewer(system)) {
+        v1::SubscribeManyRequest request;
+        for (int p = 0; p < shape.publishers; ++p) {
+          *request.add_streams() = Request(p);
+        }
+        if (IsBatched(system)) {
+          request.set_max_delay_ms(
+              static_cast<uint32_t>(options_.max_delay_ms));
+        }
+        const size_t c = 1 + viewers.size() % options_.connections;
+        viewers.push_back(std::make_unique<MocastViewer>(
+            stubs[c].get(), std::move(request), &counters));
+        continue;
+      }
       for (int p = 0; p < shape.publishers; ++p) {
-        v1::SubscribeRequest request;
-        request.set_stream(absl::StrCat("load-", p));
-        request.set_target_bitrate_bps(options_.tier_bps);
-        request.set_delivery(v1::ENCODED);
-        request.set_wait_for_stream(true);
-        if (system == System::kMocastBatched) {
+        v1::SubscribeRequest request = Request(p);
+        if (IsBatched(system)) {
           request.set_max_delay_ms(
               static_cast<uint32_t>(options_.max_delay_ms));
         }
@@ -799,6 +984,7 @@ class Runner {
     // Teardown, bounded as a whole: the publishers half-close and get 20 s
     // to finish, then are cancelled; the subscribers are cancelled at once.
     for (auto& s : subscribers) s->Cancel();
+    for (auto& v : viewers) v->Cancel();
     for (auto& p : publishers) p->Close();
     const absl::Time deadline = absl::Now() + absl::Seconds(20);
     bool clean = true;
@@ -817,9 +1003,19 @@ class Runner {
       clean = s->WaitDone(std::max(absl::ZeroDuration(), last - absl::Now())) &&
               clean;
     }
+    for (auto& v : viewers) {
+      clean = v->WaitDone(std::max(absl::ZeroDuration(), last - absl::Now())) &&
+              clean;
+    }
     for (auto& s : subscribers) {
       if (const std::string e = s->error(); !e.empty()) {
         std::fprintf(stderr, "load: a subscriber ended with: %s\n", e.c_str());
+        break;
+      }
+    }
+    for (auto& v : viewers) {
+      if (const std::string e = v->error(); !e.empty()) {
+        std::fprintf(stderr, "load: a viewer ended with: %s\n", e.c_str());
         break;
       }
     }
@@ -827,6 +1023,7 @@ class Runner {
       // A call still running would outlive its reactor: leave them.
       std::fprintf(stderr, "load: some calls did not end; leaking them\n");
       for (auto& s : subscribers) s.release();
+      for (auto& v : viewers) v.release();
       for (auto& p : publishers) p.release();
     }
     server->Stop();
@@ -857,7 +1054,24 @@ class Runner {
     }
     Counters counters;
     std::vector<std::unique_ptr<NatsSubscriber>> subscribers;
+    std::vector<std::unique_ptr<NatsViewer>> viewers;
     for (int s = 0; s < shape.per_stream && !conns.empty(); ++s) {
+      if (IsViewer(system)) {
+        auto viewer = std::make_unique<NatsViewer>();
+        viewer->counters = &counters;
+        viewer->next_sequence.assign(shape.publishers, 0);
+        viewer->started.assign(shape.publishers, false);
+        natsConnection* nc = conns[viewers.size() % conns.size()];
+        if (natsConnection_Subscribe(&viewer->sub, nc, "load.*",
+                                     OnNatsViewerMessage,
+                                     viewer.get()) != NATS_OK) {
+          counters.errors.fetch_add(1);
+        } else {
+          natsSubscription_SetPendingLimits(viewer->sub, 1 << 24, 1 << 30);
+        }
+        viewers.push_back(std::move(viewer));
+        continue;
+      }
       for (int p = 0; p < shape.publishers; ++p) {
         auto sub = std::make_unique<NatsSubscriber>();
         sub->counters = &counters;
@@ -881,7 +1095,7 @@ class Runner {
            message.resize(kMetaBytes);
            std::memcpy(message.data(), &sequence, 8);
            std::memcpy(message.data() + 8, &capture, 8);
-           if (system == System::kNatsRaw) {
+           if (IsRaw(system)) {
              const double* values = source_.clip.frames.row(row).data();
              for (int c = 0; c < channels; ++c) {
                const float v = static_cast<float>(values[c]);
@@ -901,10 +1115,18 @@ class Runner {
       if (dropped > 0) counters.skipped.fetch_add(dropped);
       natsSubscription_Unsubscribe(sub->sub);
     }
+    for (auto& v : viewers) {
+      if (v->sub == nullptr) continue;
+      int64_t dropped = 0;
+      natsSubscription_GetDropped(v->sub, &dropped);
+      if (dropped > 0) counters.skipped.fetch_add(dropped);
+      natsSubscription_Unsubscribe(v->sub);
+    }
     r->skipped = counters.skipped.load();
     natsConnection_Destroy(pub_conn);
     for (natsConnection* nc : conns) natsConnection_Close(nc);
     for (auto& sub : subscribers) natsSubscription_Destroy(sub->sub);
+    for (auto& v : viewers) natsSubscription_Destroy(v->sub);
     for (natsConnection* nc : conns) natsConnection_Destroy(nc);
     server->Stop();
   }
@@ -953,15 +1175,18 @@ const Result* Find(const std::vector<Result>& results, System s,
 std::string Ratios(const std::vector<Result>& results,
                    const std::vector<Shape>& shapes) {
   std::string out =
-      "Ratios against NATS carrying raw frames (mocast / nats-raw): frames/s, "
-      "p99, server CPU per delivered frame, TCP bytes per subscriber\n\n"
+      "Ratios against NATS carrying raw frames in the same layout (mocast / "
+      "nats-raw, mocast-v / nats-raw-v): frames/s, p99, server CPU per "
+      "delivered frame, TCP bytes per subscriber stream\n\n"
       "| system | shape | frames/s | p99 | cpu/frame | tcp B/sub |\n"
       "|---|---|---|---|---|---|\n";
-  for (System s :
-       {System::kMocast, System::kMocastBatched, System::kNatsPacket}) {
+  for (System s : {System::kMocast, System::kMocastBatched, System::kNatsPacket,
+                   System::kMocastViewer, System::kMocastViewerBatched,
+                   System::kNatsPacketViewer}) {
+    const System base = IsViewer(s) ? System::kNatsRawViewer : System::kNatsRaw;
     for (const Shape& shape : shapes) {
       const Result* a = Find(results, s, shape.label());
-      const Result* b = Find(results, System::kNatsRaw, shape.label());
+      const Result* b = Find(results, base, shape.label());
       if (a == nullptr || b == nullptr || !a->ok || !b->ok) continue;
       const double cpu_a = a->cpu_s_per_s / std::max(1.0, a->frames_per_s);
       const double cpu_b = b->cpu_s_per_s / std::max(1.0, b->frames_per_s);
@@ -1009,7 +1234,8 @@ int Main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--systems", o.systems,
                  "Comma-separated of mocast, mocast-b50, nats-raw, "
-                 "nats-packet")
+                 "nats-packet, and in the viewer layout mocast-v, "
+                 "mocast-v-b50, nats-raw-v, nats-packet-v")
       ->capture_default_str();
   app.add_option("--capacity", o.capacity,
                  "Run the capacity search (true/false)")
@@ -1097,8 +1323,7 @@ int Main(int argc, char** argv) {
   std::vector<System> systems;
   for (absl::string_view name : absl::StrSplit(o.systems, ',')) {
     bool found = false;
-    for (System s : {System::kMocast, System::kMocastBatched, System::kNatsRaw,
-                     System::kNatsPacket}) {
+    for (System s : kAllSystems) {
       if (name == SystemName(s)) {
         systems.push_back(s);
         found = true;
