@@ -940,6 +940,21 @@ class Runner {
       publishers.push_back(
           std::make_unique<MocastPublisher>(stubs[0].get(), header));
     }
+    // Subscribers join live streams: waiting ones are bounded by the
+    // server (1024), which the viewer layout passes at once. At most 20 s.
+    for (int i = 0; i < 200; ++i) {
+      grpc::ClientContext context;
+      context.set_deadline(std::chrono::system_clock::now() +
+                           std::chrono::seconds(5));
+      v1::ListStreamsResponse list;
+      if (stubs[0]
+              ->ListStreams(&context, v1::ListStreamsRequest(), &list)
+              .ok() &&
+          list.streams_size() >= shape.publishers) {
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
     std::vector<std::unique_ptr<MocastSubscriber>> subscribers;
     std::vector<std::unique_ptr<MocastViewer>> viewers;
     auto Request = [&](int p) {
