@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <future>
 #include <map>
 #include <memory>
 #include <string>
@@ -16,6 +17,7 @@
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "gmock/gmock.h"
+#include "grpcpp/generic/generic_stub.h"
 #include "gtest/gtest.h"
 #include "motion/resample.h"
 #include "server/wire_convert.h"
@@ -384,6 +386,67 @@ TEST(SubscribeManyTest, BadRequestsAreRefusedNamingTheStream) {
   EXPECT_TRUE(
       stub->ListStreams(&context, v1::ListStreamsRequest(), &list).ok());
   EXPECT_EQ(list.streams_size(), 0);
+}
+
+// A call of `method` whose request is `bytes` as they are.
+class RawCall
+    : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
+ public:
+  RawCall(grpc::GenericStub* stub, const std::string& method,
+          const std::string& bytes) {
+    context_.set_deadline(testing::Deadline(20));
+    stub->PrepareBidiStreamingCall(&context_, method, grpc::StubOptions(),
+                                   this);
+    grpc::Slice slice(bytes);
+    request_ = grpc::ByteBuffer(&slice, 1);
+    StartWrite(&request_);
+    StartRead(&response_);
+    StartCall();
+  }
+  void OnWriteDone(bool ok) override {
+    if (ok) StartWritesDone();
+  }
+  void OnReadDone(bool ok) override {
+    if (ok) StartRead(&response_);
+  }
+  void OnDone(const grpc::Status& status) override { done_.set_value(status); }
+  grpc::Status Wait() { return done_.get_future().get(); }
+
+ private:
+  grpc::ClientContext context_;
+  grpc::ByteBuffer request_;
+  grpc::ByteBuffer response_;
+  std::promise<grpc::Status> done_;
+};
+
+TEST(SubscribeManyTest, MalformedBytesAreRefusedAndTheServerGoesOn) {
+  const motion::Clip clip = LoadTestClip();
+  auto server = StartServer(LoopbackConfig());
+  ASSERT_NE(server, nullptr);
+  grpc::GenericStub generic(grpc::CreateChannel(
+      server->address(), grpc::InsecureChannelCredentials()));
+  // A truncated varint, a field of wire type 7 (none), a length past the
+  // end, and a stream entry that is itself malformed.
+  for (const std::string& bytes :
+       {std::string("\x08\xff\xff\xff", 4), std::string("\x0f\x01", 2),
+        std::string("\x0a\x7f\x41", 3), std::string("\x0a\x02\x0a\x7f", 4)}) {
+    RawCall call(&generic, "/mocast.v1.MotionService/SubscribeMany", bytes);
+    const grpc::Status status = call.Wait();
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("does not parse"));
+  }
+  // A good call still works.
+  auto stub = NewStub(server->address());
+  Publisher p(stub.get(), Header("after", clip, {8000}));
+  ASSERT_TRUE(
+      WaitForStats(stub.get(), "after", [](const auto&) { return true; }));
+  ManySubscription many(stub.get(), Many({SubscribeTo("after", 0)}));
+  ASSERT_TRUE(WaitForSubscribers(stub.get(), "after", 1));
+  ASSERT_TRUE(p.SendAll(clip.frames));
+  ASSERT_TRUE(p.Finish().ok());
+  const ManyReceived& m = many.Wait();
+  ASSERT_TRUE(m.status.ok()) << m.status.error_message();
+  EXPECT_EQ(PacketSequences(m.Stream(0)), Iota(0, clip.num_frames()));
 }
 
 TEST(SubscribeManyTest, LimitsCountEveryStreamOfTheCall) {
