@@ -25,6 +25,14 @@ add_test(NAME examples_python_cpp_test
 set_tests_properties(examples_python_cpp_test PROPERTIES
   ENVIRONMENT "${env}" TIMEOUT 600)
 
+# examples/python/subscribe_many.py: two streams on one SubscribeMany call.
+add_test(NAME examples_python_many_test
+  COMMAND ${MOCAST_SYSTEM_PYTHON}
+          ${CMAKE_CURRENT_SOURCE_DIR}/python_many_test.py
+          $<TARGET_FILE:mocastd> ${MOCAST_SOURCE_ROOT})
+set_tests_properties(examples_python_many_test PROPERTIES
+  ENVIRONMENT "${env}" TIMEOUT 600)
+
 # JavaScript: `npm ci` of examples/js/package-lock.json into the build tree
 # (a fixture: it needs the npm registry), then the examples run by node with
 # NODE_PATH there.
