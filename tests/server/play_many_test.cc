@@ -44,7 +44,7 @@ struct CommandRun {
 
 // Runs `mocast ARGS` (bounded by `timeout` 120 s: coreutils' timeout).
 CommandRun RunMocast(const std::string& args, const ScratchDir& dir,
-              const std::string& name) {
+                     const std::string& name) {
   const std::string out = dir.File(name + ".out");
   const std::string err = dir.File(name + ".err");
   const std::string command = "timeout -s KILL 120 '" + MocastBinary() + "' " +
