@@ -18,3 +18,6 @@ target_link_libraries(mocastd PRIVATE mocast_server)
 
 # server/web/: the web viewer's endpoint, in mocast_server (web/web.cmake).
 include(${CMAKE_CURRENT_SOURCE_DIR}/web/web.cmake)
+
+# server/cluster/: the NATS relay, in mocast_server (cluster/cluster.cmake).
+include(${CMAKE_CURRENT_SOURCE_DIR}/cluster/cluster.cmake)

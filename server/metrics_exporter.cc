@@ -203,4 +203,10 @@ absl::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(
       std::move(exposer), std::move(collectable), ports.front()));
 }
 
+void MetricsEndpoint::AddCollectable(
+    std::shared_ptr<prometheus::Collectable> more) {
+  exposer_->RegisterCollectable(more, "/metrics");
+  more_.push_back(std::move(more));
+}
+
 }  // namespace mocast::server

@@ -70,6 +70,9 @@ class MetricsEndpoint {
   // The bound port.
   int port() const { return port_; }
 
+  // Serves `more` families on the same path (the cluster relay's).
+  void AddCollectable(std::shared_ptr<prometheus::Collectable> more);
+
  private:
   MetricsEndpoint(std::unique_ptr<prometheus::Exposer> exposer,
                   std::shared_ptr<prometheus::Collectable> collectable,
@@ -80,6 +83,7 @@ class MetricsEndpoint {
 
   std::unique_ptr<prometheus::Exposer> exposer_;
   std::shared_ptr<prometheus::Collectable> collectable_;
+  std::vector<std::shared_ptr<prometheus::Collectable>> more_;
   int port_;
 };
 

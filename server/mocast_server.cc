@@ -44,6 +44,11 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
   std::unique_ptr<MocastServer> server(new MocastServer());
   server->hub_ = std::make_unique<StreamHub>(config.hub);
   server->ticker_ = std::make_unique<StatsTicker>();
+  if (config.cluster.enabled()) {
+    ASSIGN_OR_RETURN(server->relay_, cluster::ClusterRelay::Start(
+                                         config.cluster, server->hub_.get()));
+    server->hub_->SetDirectory(server->relay_.get());
+  }
   if (!config.auth.tokens_file.empty()) {
     ASSIGN_OR_RETURN(server->authorizer_,
                      Authorizer::FromFile(config.auth.tokens_file));
@@ -63,6 +68,9 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
     ASSIGN_OR_RETURN(
         server->metrics_,
         MetricsEndpoint::Start(config.metrics_listen, server->exporter_));
+    if (server->relay_ != nullptr) {
+      server->metrics_->AddCollectable(server->relay_);
+    }
     server->metrics_url_ =
         absl::StrCat("http://", ListenHost(config.metrics_listen), ":",
                      server->metrics_->port(), "/metrics");
@@ -111,6 +119,11 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
   if (grpc::HealthCheckServiceInterface* health =
           server->server_->GetHealthCheckService()) {
     health->SetServingStatus(true);
+    if (server->relay_ != nullptr) {
+      server->relay_->SetConnectionListener([health](bool connected) {
+        health->SetServingStatus(kClusterHealthService, connected);
+      });
+    }
   }
   server->ticker_->Start();
   const double idle_s = config.hub.limits.publisher_idle_timeout_s;
@@ -150,6 +163,8 @@ void MocastServer::Shutdown(absl::Duration grace) {
   // Subscribers and watchers get UNAVAILABLE first; the publishers' next
   // batch is refused.
   if (hub_ != nullptr) hub_->Shutdown();
+  // After the hub: the streams' ends are published to the cluster.
+  if (relay_ != nullptr) relay_->Stop();
   if (ticker_ != nullptr) ticker_->Stop();
   if (idle_reaper_ != nullptr) idle_reaper_->Stop();
   web_.reset();  // its sessions got 1001 from the hub and the ticker

@@ -10,6 +10,10 @@
 // With --auth-tokens an Authorizer gates MotionService (health and
 // reflection stay open); with --tls-cert the port serves TLS
 // (server/auth_tls.h).
+//
+// With --cluster the node joins the others over NATS (server/cluster/): the
+// health service "mocast.cluster" is SERVING while it is connected, and
+// the metrics endpoint adds the relay's families.
 #ifndef MOCAST_SERVER_MOCAST_SERVER_H_
 #define MOCAST_SERVER_MOCAST_SERVER_H_
 
@@ -22,6 +26,7 @@
 #include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
 #include "server/authorizer.h"
+#include "server/cluster/cluster_relay.h"
 #include "server/idle_reaper.h"
 #include "server/metrics_exporter.h"
 #include "server/motion_service.h"
@@ -31,6 +36,9 @@
 #include "server/web/web_endpoint.h"
 
 namespace mocast::server {
+
+// The health service name that says whether the node reaches its cluster.
+inline constexpr char kClusterHealthService[] = "mocast.cluster";
 
 class MocastServer {
  public:
@@ -61,6 +69,8 @@ class MocastServer {
   const MetricsExporter& exporter() const { return *exporter_; }
   // Null without --auth-tokens.
   Authorizer* authorizer() { return authorizer_.get(); }
+  // Null without --cluster.
+  cluster::ClusterRelay* cluster() { return relay_.get(); }
 
   // Re-reads the token file (Authorizer::Reload); FailedPrecondition
   // without --auth-tokens.
@@ -82,6 +92,9 @@ class MocastServer {
   std::unique_ptr<MetricsEndpoint> metrics_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<web::WebEndpoint> web_;
+  // With --cluster: the hub's directory, so it outlives the hub's calls
+  // into it until Shutdown() stops it.
+  std::shared_ptr<cluster::ClusterRelay> relay_;
   std::string web_url_;
   std::string address_;
   std::string metrics_url_;

@@ -76,6 +76,7 @@ absl::Status ValidateServerConfig(const ServerConfig& config) {
       !auth.ok()) {
     return auth;
   }
+  RETURN_IF_ERROR(cluster::ValidateClusterOptions(config.cluster));
   return ValidateLimits(config);
 }
 
@@ -146,6 +147,42 @@ void AddServerFlags(CLI::App* app, ServerConfig* config) {
 
   AddAuthFlags(app, &config->auth);
   AddLimitFlags(app, config);
+
+  cluster::ClusterOptions& cluster = config->cluster;
+  app->add_option_function<std::string>(
+         "--cluster",
+         [&cluster](const std::string& urls) {
+           cluster.urls = absl::StrSplit(urls, ',', absl::SkipEmpty());
+         },
+         "Join a cluster of mocastd nodes over NATS: its servers, "
+         "nats://HOST:PORT[,nats://HOST:PORT...] (JetStream on). Every "
+         "stream of the cluster can be subscribed to at every node. Needs "
+         "--node")
+      ->group("Cluster");
+  app->add_option("--node", cluster.node,
+                  "This node's name in the cluster, the origin its streams' "
+                  "stats name")
+      ->group("Cluster");
+  app->add_option("--cluster-creds", cluster.creds_file,
+                  "NATS credentials file (JWT and NKey seed); a user and "
+                  "password go in the URLs (nats://USER:PASS@HOST:PORT)")
+      ->check(CLI::ExistingFile)
+      ->group("Cluster");
+  app->add_option("--cluster-tls-ca", cluster.tls_ca_file,
+                  "Connect to NATS over TLS, verifying its servers with this "
+                  "PEM CA bundle")
+      ->check(CLI::ExistingFile)
+      ->group("Cluster");
+  app->add_option("--cluster-replicas", cluster.replicas,
+                  "NATS servers that replicate the stream directory (a "
+                  "JetStream key-value bucket); 1 for a single NATS server")
+      ->capture_default_str()
+      ->group("Cluster");
+  app->add_option("--cluster-lease", cluster.lease_ttl_s,
+                  "Seconds a stream's name stays claimed after its node was "
+                  "last heard (renewed every quarter of it)")
+      ->capture_default_str()
+      ->group("Cluster");
 }
 
 // ---- Limits (server/limits.h) and the shutdown grace ----

@@ -11,6 +11,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "server/auth_config.h"
+#include "server/cluster/cluster_options.h"
 #include "server/stream_hub.h"
 
 namespace mocast::server {
@@ -30,6 +31,10 @@ struct ServerConfig {
   // --shutdown-grace: on SIGTERM, how long open calls may take to end before
   // they are cancelled.
   double shutdown_grace_s = 10.0;
+
+  // --cluster, --node, ...: a node of a cluster over NATS
+  // (server/cluster/cluster_relay.h); off without --cluster.
+  cluster::ClusterOptions cluster;
 };
 
 // Parses "1000,4000,16000" (bit/s). InvalidArgument for an empty list or an

@@ -49,6 +49,89 @@ absl::StatusOr<std::shared_ptr<Stream>> Stream::Create(
   return stream;
 }
 
+absl::StatusOr<std::shared_ptr<Stream>> Stream::CreateRelayed(
+    proto::StreamDescription description, const StreamOptions& options,
+    std::string origin_node, const std::vector<RelayedTierSpec>& tiers,
+    std::function<void(double bitrate_bps)> request_intra, EndCallback on_end) {
+  if (tiers.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "relayed stream \"", description.name, "\" has no rate tier"));
+  }
+  if (static_cast<int>(tiers.size()) > options.max_tiers) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "relayed stream \"", description.name, "\": ", tiers.size(),
+        " rate tiers, more than the limit of ", options.max_tiers,
+        " (--max-tiers-per-stream)"));
+  }
+  auto shared =
+      std::make_shared<const proto::StreamDescription>(std::move(description));
+  std::shared_ptr<Stream> stream(
+      new Stream(std::move(shared), options, std::move(on_end)));
+  stream->relayed_ = true;
+  stream->origin_node_ = std::move(origin_node);
+  stream->request_intra_ = std::move(request_intra);
+  for (const RelayedTierSpec& spec : tiers) {
+    RETURN_IF_ERROR(stream->AddRelayedTier(spec));
+  }
+  return stream;
+}
+
+absl::StatusOr<std::shared_ptr<Tier>> Stream::NewRelayedTier(
+    const RelayedTierSpec& spec) {
+  const double bitrate = spec.bitrate_bps;
+  return Tier::CreateRelayed(description_, bitrate, spec.header, options_.tier,
+                             send_latency_, version_,
+                             [request = request_intra_, bitrate] {
+                               if (request) request(bitrate);
+                             });
+}
+
+absl::Status Stream::AddRelayedTier(const RelayedTierSpec& spec) {
+  absl::MutexLock lock(&mu_);
+  for (const auto& tier : tiers_) {
+    if (tier->bitrate_bps() == spec.bitrate_bps) return absl::OkStatus();
+  }
+  if (static_cast<int>(tiers_.size()) >= options_.max_tiers) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "relayed stream \"", name(), "\": more rate tiers than the limit of ",
+        options_.max_tiers, " (--max-tiers-per-stream)"));
+  }
+  ASSIGN_OR_RETURN(std::shared_ptr<Tier> tier, NewRelayedTier(spec));
+  auto pos = std::upper_bound(
+      tiers_.begin(), tiers_.end(), spec.bitrate_bps,
+      [](double t, const auto& x) { return t < x->bitrate_bps(); });
+  tiers_.insert(pos, std::move(tier));
+  version_->fetch_add(1);
+  return absl::OkStatus();
+}
+
+std::shared_ptr<Tier> Stream::FindTier(double bitrate_bps) const {
+  absl::MutexLock lock(&mu_);
+  for (const auto& tier : tiers_) {
+    if (tier->bitrate_bps() == bitrate_bps) return tier;
+  }
+  return nullptr;
+}
+
+std::vector<std::shared_ptr<Tier>> Stream::Tiers() const {
+  absl::MutexLock lock(&mu_);
+  return tiers_;
+}
+
+void Stream::SetOriginStats(const StreamStats& stats) {
+  frames_ingested_.store(stats.frames_ingested);
+  for (const TierStats& tier_stats : stats.tiers) {
+    if (std::shared_ptr<Tier> tier = FindTier(tier_stats.bitrate_bps)) {
+      tier->SetOriginStats(tier_stats);
+    }
+  }
+}
+
+void Stream::SetStatsReadHook(std::function<void()> hook) {
+  absl::MutexLock lock(&mu_);
+  stats_read_hook_ = std::move(hook);
+}
+
 Stream::Stream(std::shared_ptr<const proto::StreamDescription> description,
                const StreamOptions& options, EndCallback on_end)
     : description_(std::move(description)),
@@ -58,6 +141,7 @@ Stream::Stream(std::shared_ptr<const proto::StreamDescription> description,
       version_(std::make_shared<std::atomic<uint64_t>>(0)),
       last_frame_ticks_(
           std::chrono::steady_clock::now().time_since_epoch().count()),
+      origin_node_(options.node),
       on_end_(std::move(on_end)) {}
 
 absl::StatusOr<std::shared_ptr<Tier>> Stream::NewTier(double bitrate_bps) {
@@ -66,6 +150,10 @@ absl::StatusOr<std::shared_ptr<Tier>> Stream::NewTier(double bitrate_bps) {
 }
 
 absl::Status Stream::Ingest(const FrameBatch& batch) {
+  if (relayed_) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "stream \"", name(), "\" is published at node \"", origin_node_, "\""));
+  }
   std::optional<uint64_t> last = last_sequence_;
   for (int i = 0; i < batch.num_frames(); ++i) {
     const uint64_t sequence = batch.sequences[i];
@@ -127,7 +215,8 @@ absl::Status Stream::AddSubscriber(
           [target](const auto& t) { return t->bitrate_bps() == target; });
       if (exact != tiers_.end()) {
         tier = *exact;
-      } else if (static_cast<int>(tiers_.size()) < options_.max_tiers) {
+      } else if (!relayed_ &&
+                 static_cast<int>(tiers_.size()) < options_.max_tiers) {
         ASSIGN_OR_RETURN(tier, NewTier(target));
         auto pos = std::upper_bound(
             tiers_.begin(), tiers_.end(), target,
@@ -186,12 +275,16 @@ std::optional<absl::Status> Stream::end_status() const {
 
 StreamStats Stream::Stats() const {
   std::vector<std::shared_ptr<Tier>> tiers;
+  std::function<void()> hook;
   {
     absl::MutexLock lock(&mu_);
     tiers = tiers_;
+    hook = stats_read_hook_;
   }
+  if (hook) hook();
   StreamStats stats;
   stats.stream = name();
+  stats.origin_node = origin_node_;
   stats.frames_ingested = frames_ingested_.load();
   for (const auto& tier : tiers) {
     stats.tiers.push_back(tier->Stats());

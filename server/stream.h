@@ -37,6 +37,15 @@ struct StreamOptions {
   // Most tiers a stream may have, its ladder included.
   int max_tiers = 4;
   TierOptions tier;
+  // This node's name in a cluster (--node), every local stream's origin;
+  // empty outside a cluster.
+  std::string node;
+};
+
+// A tier of a relayed stream: its rate and its packets' codec header.
+struct RelayedTierSpec {
+  double bitrate_bps = 0;
+  codec::StreamHeader header;
 };
 
 class Stream {
@@ -50,6 +59,18 @@ class Stream {
       proto::StreamDescription description, const StreamOptions& options,
       EndCallback on_end = nullptr);
 
+  // A proxy of a stream published at node `origin_node` of the cluster
+  // (server/cluster/): its tiers are relayed (Tier::CreateRelayed), fed by
+  // the cluster relay through FindTier()->Forward(); Ingest() refuses.
+  // `request_intra(bitrate)` asks the origin for an intra packet of that
+  // tier (Tier::CreateRelayed's contract). InvalidArgument for no tier or
+  // more than options.max_tiers, and from Tier::CreateRelayed.
+  static absl::StatusOr<std::shared_ptr<Stream>> CreateRelayed(
+      proto::StreamDescription description, const StreamOptions& options,
+      std::string origin_node, const std::vector<RelayedTierSpec>& tiers,
+      std::function<void(double bitrate_bps)> request_intra,
+      EndCallback on_end = nullptr);
+
   Stream(const Stream&) = delete;
   Stream& operator=(const Stream&) = delete;
 
@@ -60,6 +81,22 @@ class Stream {
   // Groups of the skeleton that have channels.
   codec::GroupMask groups() const { return groups_; }
 
+  bool relayed() const { return relayed_; }
+  const std::string& origin_node() const { return origin_node_; }
+  // The tier of exactly that rate, or null.
+  std::shared_ptr<Tier> FindTier(double bitrate_bps) const;
+  // Every tier, ascending rate.
+  std::vector<std::shared_ptr<Tier>> Tiers() const;
+  // A relayed stream: adds a tier the origin has created since (nothing if
+  // one of that rate exists). InvalidArgument as CreateRelayed.
+  absl::Status AddRelayedTier(const RelayedTierSpec& spec);
+  // A relayed stream: the origin's statistics (frames ingested, each tier's
+  // rate and quality, matched by rate), reported by Stats().
+  void SetOriginStats(const StreamStats& stats);
+  // A relayed stream: called (without locks, must not block) whenever
+  // Stats() is read, so that the relay fetches the origin's while they are.
+  void SetStatsReadHook(std::function<void()> hook);
+
   // Validates the sequence numbers (strictly increasing, within the batch
   // and after the previous batch), then encodes and fans out. InvalidArgument
   // naming the frame for a sequence that does not increase; once the stream
@@ -69,7 +106,8 @@ class Stream {
 
   // Joins `subscriber` to a tier: target 0 takes the highest; a tier at
   // exactly the target is taken; otherwise a new tier at the target is
-  // created while the stream has fewer than max_tiers; otherwise the highest
+  // created while the stream has fewer than max_tiers (never in a relayed
+  // stream); otherwise the highest
   // tier at most the target (the lowest if none is). InvalidArgument when
   // none of the requested groups has channels; NotFound once the stream has
   // ended; ResourceExhausted (naming --max-subscribers-per-stream) when
@@ -102,6 +140,9 @@ class Stream {
   Stream(std::shared_ptr<const proto::StreamDescription> description,
          const StreamOptions& options, EndCallback on_end);
 
+  absl::StatusOr<std::shared_ptr<Tier>> NewRelayedTier(
+      const RelayedTierSpec& spec) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
   int NumSubscribersLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   absl::StatusOr<std::shared_ptr<Tier>> NewTier(double bitrate_bps)
@@ -114,6 +155,10 @@ class Stream {
   const std::shared_ptr<std::atomic<uint64_t>> version_;
   std::atomic<uint64_t> frames_ingested_{0};
   std::atomic<std::chrono::steady_clock::rep> last_frame_ticks_;
+  // Set once, by CreateRelayed.
+  bool relayed_ = false;
+  std::string origin_node_;
+  std::function<void(double)> request_intra_;
 
   // Used by Ingest() only.
   std::optional<uint64_t> last_sequence_;
@@ -122,6 +167,7 @@ class Stream {
   std::vector<std::shared_ptr<Tier>> tiers_ ABSL_GUARDED_BY(mu_);  // ascending
   std::optional<absl::Status> end_status_ ABSL_GUARDED_BY(mu_);
   EndCallback on_end_ ABSL_GUARDED_BY(mu_);
+  std::function<void()> stats_read_hook_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace mocast::server

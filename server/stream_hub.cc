@@ -37,19 +37,73 @@ absl::Status StreamHub::CheckSkeletonSize(absl::string_view stream, int joints,
   return absl::OkStatus();
 }
 
+void StreamHub::SetDirectory(StreamDirectory* directory) {
+  directory_ = directory;
+}
+
 absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
     proto::StreamDescription description, Stream::EndCallback on_end) {
   RETURN_IF_ERROR(CheckSkeletonSize(description.name,
                                     description.skeleton.num_joints(),
                                     description.skeleton.num_channels()));
+  const std::string name = description.name;
+  if (directory_ == nullptr) {
+    return Register(name, false, [&]() {
+      return Stream::Create(std::move(description), options_.stream,
+                            std::move(on_end));
+    });
+  }
+  if (std::shared_ptr<Stream> live = Find(name);
+      live != nullptr && !live->relayed()) {
+    return absl::AlreadyExistsError(
+        absl::StrCat("stream \"", name, "\" already has a publisher"));
+  }
+  RETURN_IF_ERROR(directory_->Claim(description));
+  StreamDirectory* directory = directory_;
+  absl::StatusOr<std::shared_ptr<Stream>> stream = Register(name, true, [&]() {
+    return Stream::Create(
+        std::move(description), options_.stream,
+        [directory, name, on_end = std::move(on_end)](const absl::Status& s) {
+          directory->Release(name, s);
+          if (on_end) on_end(s);
+        });
+  });
+  if (!stream.ok()) {
+    directory_->Release(name, stream.status());
+    return stream;
+  }
+  directory_->Opened(*stream);
+  return stream;
+}
+
+absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateRelayedStream(
+    proto::StreamDescription description, std::string origin_node,
+    const std::vector<RelayedTierSpec>& tiers,
+    std::function<void(double bitrate_bps)> request_intra) {
+  const std::string name = description.name;
+  return Register(name, false, [&]() {
+    return Stream::CreateRelayed(std::move(description), options_.stream,
+                                 std::move(origin_node), tiers,
+                                 std::move(request_intra));
+  });
+}
+
+absl::StatusOr<std::shared_ptr<Stream>> StreamHub::Register(
+    const std::string& name, bool replace_relayed,
+    const std::function<absl::StatusOr<std::shared_ptr<Stream>>()>& create) {
   std::vector<std::shared_ptr<Subscriber>> waiters;
   std::shared_ptr<Stream> stream;
+  std::shared_ptr<Stream> replaced;
   {
     absl::MutexLock lock(&mu_);
     if (shut_down_) return ShutDownError();
-    if (streams_.count(description.name) > 0) {
-      return absl::AlreadyExistsError(absl::StrCat(
-          "stream \"", description.name, "\" already has a publisher"));
+    if (auto it = streams_.find(name); it != streams_.end()) {
+      if (!replace_relayed || !it->second->relayed()) {
+        return absl::AlreadyExistsError(
+            absl::StrCat("stream \"", name, "\" already has a publisher"));
+      }
+      replaced = it->second;
+      streams_.erase(it);
     }
     if (static_cast<int>(streams_.size()) >= options_.max_streams) {
       return rejections_.Reject("streams",
@@ -57,8 +111,7 @@ absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
                                     "the server already has ", streams_.size(),
                                     " streams, its limit (--max-streams)")));
     }
-    absl::StatusOr<std::shared_ptr<Stream>> created = Stream::Create(
-        std::move(description), options_.stream, std::move(on_end));
+    absl::StatusOr<std::shared_ptr<Stream>> created = create();
     if (!created.ok()) {
       rejections_.Count(absl::IsInvalidArgument(created.status()) ? "tiers"
                                                                   : "other");
@@ -69,6 +122,10 @@ absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
     auto [first, last] = waiting_.equal_range(stream->name());
     for (auto it = first; it != last; ++it) waiters.push_back(it->second);
     waiting_.erase(first, last);
+  }
+  if (replaced != nullptr) {
+    replaced->End(absl::UnavailableError(absl::StrCat(
+        "stream \"", name, "\" is published again, at this node")));
   }
   for (const std::shared_ptr<Subscriber>& subscriber : waiters) {
     if (absl::Status status = stream->AddSubscriber(
@@ -177,7 +234,10 @@ int StreamHub::EndIdleStreams(std::chrono::steady_clock::time_point now) {
       std::chrono::duration<double>(timeout_s));
   std::vector<std::shared_ptr<Stream>> idle;
   for (const std::shared_ptr<Stream>& stream : Streams()) {
-    if (now - stream->last_frame_time() >= timeout) idle.push_back(stream);
+    // A relayed stream's idleness is its origin's to judge.
+    if (!stream->relayed() && now - stream->last_frame_time() >= timeout) {
+      idle.push_back(stream);
+    }
   }
   for (const std::shared_ptr<Stream>& stream : idle) {
     rejections_.Count("publisher_idle");

@@ -10,6 +10,7 @@
 #define MOCAST_SERVER_STREAM_HUB_H_
 
 #include <chrono>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -24,6 +25,7 @@
 #include "server/limits.h"
 #include "server/rejections.h"
 #include "server/stream.h"
+#include "server/stream_directory.h"
 #include "server/subscriber.h"
 
 namespace mocast::server {
@@ -63,6 +65,20 @@ class StreamHub {
       proto::StreamDescription description,
       Stream::EndCallback on_end = nullptr);
 
+  // In a cluster: local streams claim their names in `directory` (which
+  // must outlive the hub) before they open, and a relayed stream of the
+  // name is replaced once the claim succeeds. Set before the first stream.
+  void SetDirectory(StreamDirectory* directory);
+
+  // Registers a proxy of a stream published at another node
+  // (Stream::CreateRelayed), attaching the subscriptions waiting for its
+  // name. AlreadyExists if a stream has the name; Unavailable after
+  // Shutdown(); the errors of Stream::CreateRelayed.
+  absl::StatusOr<std::shared_ptr<Stream>> CreateRelayedStream(
+      proto::StreamDescription description, std::string origin_node,
+      const std::vector<RelayedTierSpec>& tiers,
+      std::function<void(double bitrate_bps)> request_intra);
+
   // Unregisters `stream` (its name is free again at once) and ends it with
   // `status` for its subscribers.
   void EndStream(const std::shared_ptr<Stream>& stream,
@@ -94,6 +110,11 @@ class StreamHub {
 
  private:
   void RemoveWaiter(const Subscriber* subscriber);
+  // Registers the stream `create` makes under the lock, replacing a
+  // relayed stream of the name when `replace_relayed`; attaches waiters.
+  absl::StatusOr<std::shared_ptr<Stream>> Register(
+      const std::string& name, bool replace_relayed,
+      const std::function<absl::StatusOr<std::shared_ptr<Stream>>()>& create);
 
   const HubOptions options_;
   Rejections rejections_;
@@ -102,6 +123,7 @@ class StreamHub {
   std::multimap<std::string, std::shared_ptr<Subscriber>> waiting_
       ABSL_GUARDED_BY(mu_);
   bool shut_down_ ABSL_GUARDED_BY(mu_) = false;
+  StreamDirectory* directory_ = nullptr;
 };
 
 }  // namespace mocast::server

@@ -39,6 +39,9 @@ struct TierStats {
 
 struct StreamStats {
   std::string stream;
+  // The cluster node of its publisher (server/cluster/); empty outside a
+  // cluster.
+  std::string origin_node;
   int subscribers = 0;
   uint64_t frames_ingested = 0;
   std::vector<TierStats> tiers;  // ascending target rate

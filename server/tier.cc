@@ -31,20 +31,85 @@ absl::StatusOr<std::shared_ptr<Tier>> Tier::Create(
       metrics::QualityMeter meter,
       metrics::QualityMeter::Create(stream->skeleton, stream->sample_rate_hz,
                                     meter_options));
+  codec::StreamHeader header = encoder->header();
   return std::shared_ptr<Tier>(
-      new Tier(std::move(stream), bitrate_bps, options, std::move(encoder),
-               std::move(meter), std::move(send_latency), std::move(version)));
+      new Tier(std::move(stream), bitrate_bps, options, std::move(header),
+               std::move(encoder), std::move(meter), std::move(send_latency),
+               std::move(version)));
+}
+
+absl::StatusOr<std::shared_ptr<Tier>> Tier::CreateRelayed(
+    std::shared_ptr<const proto::StreamDescription> stream, double bitrate_bps,
+    const codec::StreamHeader& header, const TierOptions& options,
+    std::shared_ptr<LatencyHistogram> send_latency,
+    std::shared_ptr<std::atomic<uint64_t>> version,
+    std::function<void()> request_intra) {
+  ASSIGN_OR_RETURN(std::unique_ptr<codec::StreamDecoder> decoder,
+                   codec::StreamDecoder::Create(header));
+  // Never fed: a relayed tier reports the origin's measures.
+  ASSIGN_OR_RETURN(
+      metrics::QualityMeter meter,
+      metrics::QualityMeter::Create(stream->skeleton, stream->sample_rate_hz,
+                                    metrics::QualityMeterOptions{}));
+  std::shared_ptr<Tier> tier(
+      new Tier(std::move(stream), bitrate_bps, options, header, nullptr,
+               std::move(meter), std::move(send_latency), std::move(version),
+               std::move(request_intra)));
+  tier->decoder_ = std::move(decoder);
+  return tier;
+}
+
+absl::Status Tier::Forward(const RelayedPacket& packet) {
+  std::vector<Member> members;
+  bool decoded = false;
+  {
+    absl::MutexLock lock(&mu_);
+    members = members_;
+  }
+  for (const Member& member : members) {
+    decoded |= member.format == DeliveryFormat::kDecoded;
+  }
+  absl::Status status;
+  const motion::FrameMatrix* frames = nullptr;
+  if (decoded) {
+    status = decoder_->Decode(
+        absl::MakeConstSpan(
+            reinterpret_cast<const uint8_t*>(packet.data.data()),
+            packet.data.size()),
+        &decoded_);
+    if (status.ok() &&
+        decoded_.rows() == static_cast<int>(packet.sequences.size())) {
+      frames = &decoded_;
+    } else if (absl::IsFailedPrecondition(status)) {
+      status = absl::OkStatus();  // waiting for an intra packet
+    }
+  }
+  if (members.empty() || packet.sequences.empty() ||
+      packet.capture_times_us.size() != packet.sequences.size()) {
+    return status;
+  }
+  absl::Status fanned =
+      FanOut(members, {packet.data, packet.intra, frames, packet.sequences,
+                       packet.capture_times_us, packet.received});
+  return status.ok() ? fanned : status;
+}
+
+void Tier::SetOriginStats(const TierStats& stats) {
+  absl::MutexLock lock(&mu_);
+  origin_stats_ = stats;
 }
 
 Tier::Tier(std::shared_ptr<const proto::StreamDescription> stream,
            double bitrate_bps, const TierOptions& options,
+           codec::StreamHeader header,
            std::unique_ptr<codec::StreamEncoder> encoder,
            metrics::QualityMeter meter,
            std::shared_ptr<LatencyHistogram> send_latency,
-           std::shared_ptr<std::atomic<uint64_t>> version)
+           std::shared_ptr<std::atomic<uint64_t>> version,
+           std::function<void()> request_intra)
     : stream_(std::move(stream)),
       bitrate_bps_(bitrate_bps),
-      header_(encoder->header()),
+      header_(std::move(header)),
       min_intra_gap_frames_(std::max<int64_t>(
           1, std::llround(options.min_intra_gap_s * stream_->sample_rate_hz))),
       queue_frames_(std::max<int64_t>(
@@ -54,6 +119,7 @@ Tier::Tier(std::shared_ptr<const proto::StreamDescription> stream,
           1, std::llround(options.window_s * stream_->sample_rate_hz))),
       counters_(std::make_shared<DeliveryCounters>()),
       version_(std::move(version)),
+      request_intra_(std::move(request_intra)),
       encoder_(std::move(encoder)),
       last_intra_frame_(std::numeric_limits<int64_t>::min() / 2),
       meter_(std::move(meter)) {
@@ -61,6 +127,9 @@ Tier::Tier(std::shared_ptr<const proto::StreamDescription> stream,
 }
 
 absl::Status Tier::Encode(const FrameBatch& batch) {
+  if (relayed()) {
+    return absl::FailedPreconditionError("a relayed tier encodes nothing");
+  }
   batch_first_frame_ = encoder_->frames_encoded();
   const int channels = static_cast<int>(batch.values.cols());
   for (int row = 0; row < batch.num_frames(); ++row) {
@@ -125,7 +194,18 @@ absl::Status Tier::Deliver(const FrameBatch& batch,
     members = members_;
   }
   if (members.empty()) return absl::OkStatus();
+  return FanOut(
+      members,
+      {packet.packet.bytes, packet.packet.intra, &packet.reconstruction,
+       absl::MakeConstSpan(batch.sequences).subspan(first_row, frames),
+       absl::MakeConstSpan(batch.capture_times_us).subspan(first_row, frames),
+       batch.received});
+}
 
+absl::Status Tier::FanOut(const std::vector<Member>& members,
+                          const Outgoing& packet) {
+  const int frames = static_cast<int>(packet.sequences.size());
+  const int channels = static_cast<int>(stream_->skeleton.num_channels());
   const int64_t server_time_us = absl::ToUnixMicros(absl::Now());
   struct Built {
     codec::GroupMask groups;
@@ -134,33 +214,39 @@ absl::Status Tier::Deliver(const FrameBatch& batch,
   };
   std::vector<Built> built;
   for (const Member& member : members) {
+    // A relayed tier without decoded frames (its decoder waits for an
+    // intra packet) serves its encoded members only.
+    if (member.format == DeliveryFormat::kDecoded && packet.frames == nullptr) {
+      continue;
+    }
     auto it = std::find_if(built.begin(), built.end(), [&](const Built& b) {
       return b.groups == member.groups && b.format == member.format;
     });
     if (it == built.end()) {
       auto out = std::make_shared<OutboundPacket>();
-      out->intra = packet.packet.intra;
+      out->intra = packet.intra;
       out->server_time_us = server_time_us;
-      out->ingested = batch.received;
+      out->ingested = packet.received;
       for (int k = 0; k < frames; ++k) {
-        out->sequences.push_back(batch.sequences[first_row + k]);
-        out->capture_times_us.push_back(batch.capture_times_us[first_row + k]);
+        out->sequences.push_back(packet.sequences[k]);
+        out->capture_times_us.push_back(packet.capture_times_us[k]);
       }
       if (member.format == DeliveryFormat::kEncoded) {
         if (member.groups == header_.groups) {
-          out->data = packet.packet.bytes;
+          out->data = packet.bytes;
         } else {
-          ASSIGN_OR_RETURN(out->data, codec::SelectGroups(
-                                          absl::MakeConstSpan(
-                                              reinterpret_cast<const uint8_t*>(
-                                                  packet.packet.bytes.data()),
-                                              packet.packet.bytes.size()),
-                                          member.groups));
+          ASSIGN_OR_RETURN(
+              out->data,
+              codec::SelectGroups(
+                  absl::MakeConstSpan(
+                      reinterpret_cast<const uint8_t*>(packet.bytes.data()),
+                      packet.bytes.size()),
+                  member.groups));
         }
       } else {
         // The reconstruction is what a decoder of these packets outputs
         // (codec/stream_encoder.h): no second decode.
-        out->frames = packet.reconstruction;
+        out->frames = *packet.frames;
         if (member.groups != header_.groups) {
           for (int c = 0; c < channels; ++c) {
             if (!codec::HasGroup(member.groups,
@@ -185,7 +271,7 @@ absl::Status Tier::Deliver(const FrameBatch& batch,
     }
   }
   for (int delay : delays) {
-    ScheduleFlush(batch.received + std::chrono::milliseconds(delay) -
+    ScheduleFlush(packet.received + std::chrono::milliseconds(delay) -
                   kFlushMargin);
   }
   return absl::OkStatus();
@@ -294,6 +380,21 @@ TierStats Tier::Stats() const {
   stats.frames_skipped =
       counters_->frames_skipped.load(std::memory_order_relaxed);
   absl::MutexLock lock(&mu_);
+  if (relayed()) {
+    const int subscribers = static_cast<int>(members_.size());
+    const uint64_t packets_sent = stats.packets_sent;
+    const uint64_t bytes_sent = stats.bytes_sent;
+    const uint64_t skipped = stats.frames_skipped;
+    if (origin_stats_.has_value()) stats = *origin_stats_;
+    stats.bitrate_bps = bitrate_bps_;
+    // Rate and quality are the origin's; subscribers, deliveries and skips
+    // are this node's.
+    stats.subscribers = subscribers;
+    stats.packets_sent = packets_sent;
+    stats.bytes_sent = bytes_sent;
+    stats.frames_skipped = skipped;
+    return stats;
+  }
   const metrics::QualityReport report = meter_.Report();
   stats.frames_measured = report.frames;
   stats.measured_bitrate_bps = window_packet_frames_ > 0

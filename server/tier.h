@@ -13,8 +13,14 @@
 // for each max_delay_ms its members ask, and kicks its batching members
 // when it fires.
 //
-// Thread-safety: Encode() is called by the stream's publisher, one call at a
-// time; everything else may be called from any thread. Lock order: a Tier's
+// A relayed tier (CreateRelayed) is a proxy's: its packets come already
+// encoded from the tier of the same rate at the stream's origin node
+// (server/cluster/), through Forward(); it has no encoder and no meter, asks
+// the origin for intra packets through a callback, decodes only for its
+// decoded-delivery members, and reports the origin's statistics.
+//
+// Thread-safety: Encode() (or Forward()) is called by one thread at a time;
+// everything else may be called from any thread. Lock order: a Tier's
 // mutex before a Subscriber's; sink calls are made with no lock held.
 #ifndef MOCAST_SERVER_TIER_H_
 #define MOCAST_SERVER_TIER_H_
@@ -23,7 +29,9 @@
 #include <chrono>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <utility>
@@ -33,6 +41,8 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/types/span.h"
+#include "codec/stream_decoder.h"
 #include "codec/stream_encoder.h"
 #include "grpcpp/alarm.h"
 #include "metrics/quality_meter.h"
@@ -66,6 +76,15 @@ struct FrameBatch {
   int num_frames() const { return static_cast<int>(sequences.size()); }
 };
 
+// One packet of a relayed tier, all the tier's groups, as the origin sent it.
+struct RelayedPacket {
+  std::string data;  // the codec packet
+  bool intra = false;
+  std::vector<uint64_t> sequences;        // one per frame
+  std::vector<int64_t> capture_times_us;  // one per frame
+  std::chrono::steady_clock::time_point received;
+};
+
 class Tier : public std::enable_shared_from_this<Tier> {
  public:
   // `version` is bumped whenever a subscriber joins or leaves. InvalidArgument
@@ -76,6 +95,19 @@ class Tier : public std::enable_shared_from_this<Tier> {
       std::shared_ptr<LatencyHistogram> send_latency,
       std::shared_ptr<std::atomic<uint64_t>> version);
 
+  // A proxy's tier of rate `bitrate_bps` whose packets (codec stream header
+  // `header`, every group) come through Forward(). `request_intra` asks the
+  // origin for an intra packet; it is called with the tier's lock held and
+  // must not block or call back into the tier. InvalidArgument for a header
+  // whose decoder cannot be made.
+  static absl::StatusOr<std::shared_ptr<Tier>> CreateRelayed(
+      std::shared_ptr<const proto::StreamDescription> stream,
+      double bitrate_bps, const codec::StreamHeader& header,
+      const TierOptions& options,
+      std::shared_ptr<LatencyHistogram> send_latency,
+      std::shared_ptr<std::atomic<uint64_t>> version,
+      std::function<void()> request_intra);
+
   Tier(const Tier&) = delete;
   Tier& operator=(const Tier&) = delete;
 
@@ -85,6 +117,17 @@ class Tier : public std::enable_shared_from_this<Tier> {
 
   // Encodes the batch, measures it and fans the packets out.
   absl::Status Encode(const FrameBatch& batch);
+
+  bool relayed() const { return encoder_ == nullptr; }
+  // The codec stream header of the tier's packets, every group.
+  const codec::StreamHeader& header() const { return header_; }
+  // A relayed tier: fans out a packet from the origin (decoding it first
+  // while a member takes decoded frames). DataLoss for a packet the decoder
+  // rejects (its encoded members still get it).
+  absl::Status Forward(const RelayedPacket& packet);
+  // A relayed tier: the origin's measures (rate, quality, skipped frames),
+  // which Stats() reports with this node's subscribers and sent counts.
+  void SetOriginStats(const TierStats& stats);
 
   // Adds a subscriber for `groups` (non-empty, within groups()); asks for an
   // intra frame. False if the subscriber's call is already over.
@@ -97,6 +140,16 @@ class Tier : public std::enable_shared_from_this<Tier> {
   TierStats Stats() const;
   int num_subscribers() const;
 
+  // Asks the encoder for an intra packet (served at most one per
+  // min_intra_gap_s); a relayed tier asks its origin.
+  void RequestIntra() {
+    if (request_intra_) {
+      request_intra_();
+    } else {
+      intra_requests_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+
  private:
   struct Member {
     std::shared_ptr<Subscriber> subscriber;
@@ -107,14 +160,26 @@ class Tier : public std::enable_shared_from_this<Tier> {
 
   Tier(std::shared_ptr<const proto::StreamDescription> stream,
        double bitrate_bps, const TierOptions& options,
+       codec::StreamHeader header,
        std::unique_ptr<codec::StreamEncoder> encoder,
        metrics::QualityMeter meter,
        std::shared_ptr<LatencyHistogram> send_latency,
-       std::shared_ptr<std::atomic<uint64_t>> version);
+       std::shared_ptr<std::atomic<uint64_t>> version,
+       std::function<void()> request_intra = nullptr);
 
-  void RequestIntra() {
-    intra_requests_.fetch_add(1, std::memory_order_relaxed);
-  }
+  // A packet as FanOut() serves it; `frames` (the decoded frames) may be
+  // null, and its decoded-delivery members then get nothing.
+  struct Outgoing {
+    const std::string& bytes;
+    bool intra;
+    const motion::FrameMatrix* frames;
+    absl::Span<const uint64_t> sequences;
+    absl::Span<const int64_t> capture_times_us;
+    std::chrono::steady_clock::time_point received;
+  };
+
+  absl::Status FanOut(const std::vector<Member>& members,
+                      const Outgoing& packet);
   // Measures and fans out one packet of the batch.
   absl::Status Deliver(const FrameBatch& batch, codec::EncodedPacket& packet);
   // Batched delivery: kick the batching members at `due`.
@@ -136,6 +201,8 @@ class Tier : public std::enable_shared_from_this<Tier> {
   const std::shared_ptr<DeliveryCounters> counters_;
   const std::shared_ptr<std::atomic<uint64_t>> version_;
   std::atomic<uint64_t> intra_requests_{0};
+  // Relayed tiers only (null otherwise).
+  const std::function<void()> request_intra_;
 
   // Used by Encode() only.
   std::unique_ptr<codec::StreamEncoder> encoder_;
@@ -145,6 +212,9 @@ class Tier : public std::enable_shared_from_this<Tier> {
   // Encoder frame index of the current batch's first row.
   int64_t batch_first_frame_ = 0;
   std::string encoder_warning_;  // the encoder's last rate_warning()
+  // Used by Forward() only: the relayed tier's decoder and its output.
+  std::unique_ptr<codec::StreamDecoder> decoder_;
+  motion::FrameMatrix decoded_;
 
   mutable absl::Mutex mu_;
   metrics::QualityMeter meter_ ABSL_GUARDED_BY(mu_);
@@ -154,6 +224,7 @@ class Tier : public std::enable_shared_from_this<Tier> {
   size_t window_bytes_ ABSL_GUARDED_BY(mu_) = 0;
   std::vector<Member> members_ ABSL_GUARDED_BY(mu_);
   std::string rate_warning_ ABSL_GUARDED_BY(mu_);
+  std::optional<TierStats> origin_stats_ ABSL_GUARDED_BY(mu_);
 
   // Batched delivery's flush times, and the alarm set at the first of them.
   absl::Mutex flush_mu_ ABSL_ACQUIRED_AFTER(mu_);

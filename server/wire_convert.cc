@@ -164,6 +164,7 @@ void StatsToProto(const StreamStats& stats, v1::StreamStats* out) {
   out->set_stream(stats.stream);
   out->set_subscribers(static_cast<uint32_t>(stats.subscribers));
   out->set_frames_ingested(stats.frames_ingested);
+  out->set_origin_node(stats.origin_node);
   for (const TierStats& tier : stats.tiers) {
     v1::TierStats* t = out->add_tiers();
     t->set_bitrate_bps(tier.bitrate_bps);
