@@ -42,7 +42,10 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
     const ServerConfig& config) {
   RETURN_IF_ERROR(ValidateServerConfig(config));
   std::unique_ptr<MocastServer> server(new MocastServer());
-  server->hub_ = std::make_unique<StreamHub>(config.hub);
+  HubOptions hub_options = config.hub;
+  // Local streams name this node as their origin.
+  if (config.cluster.enabled()) hub_options.stream.node = config.cluster.node;
+  server->hub_ = std::make_unique<StreamHub>(std::move(hub_options));
   server->ticker_ = std::make_unique<StatsTicker>();
   if (config.cluster.enabled()) {
     ASSIGN_OR_RETURN(server->relay_, cluster::ClusterRelay::Start(

@@ -43,6 +43,11 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server)
   mocast_test_suite(server mocast_server)
   add_dependencies(server_test mocastd)  # tests/server/mocastd_test.cc runs it
 endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cluster)
+  # Real nats-server and mocastd processes (tests/cluster/cluster_util.h).
+  mocast_test_suite(cluster mocast_server)
+  add_dependencies(cluster_test mocastd mocast)
+endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench)
   mocast_test_suite(bench mocast_bench_util)
 endif()

@@ -191,6 +191,8 @@ absl::Status ClusterRelay::Connect() {
   natsOptions_SetPingInterval(opts, 1000);
   natsOptions_SetMaxPingsOut(opts, 2);
   natsOptions_SetNoEcho(opts, true);
+  // In the order given: a node lists its nearest NATS server first.
+  natsOptions_SetNoRandomize(opts, true);
   // A pool of delivery threads, not one per subscription.
   natsOptions_UseGlobalMessageDelivery(opts, true);
   natsOptions_SetDisconnectedCB(opts, &ClusterRelay::OnDisconnected, this);
