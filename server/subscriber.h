@@ -40,6 +40,9 @@ struct SubscribeOptions {
   codec::GroupMask groups = codec::kAllGroups;
   DeliveryFormat format = DeliveryFormat::kEncoded;
   bool wait_for_stream = false;
+  // The cluster relay's subscription to a tier (server/cluster/): served
+  // like any other, not counted among the stream's subscribers.
+  bool relay = false;
   // Batched delivery: packets are held while their frames are younger
   // than this (from ingest), then sent together as one kBatch message.
   // 0: every packet at once.

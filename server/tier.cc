@@ -381,7 +381,7 @@ TierStats Tier::Stats() const {
       counters_->frames_skipped.load(std::memory_order_relaxed);
   absl::MutexLock lock(&mu_);
   if (relayed()) {
-    const int subscribers = static_cast<int>(members_.size());
+    const int subscribers = CountSubscribersLocked();
     const uint64_t packets_sent = stats.packets_sent;
     const uint64_t bytes_sent = stats.bytes_sent;
     const uint64_t skipped = stats.frames_skipped;
@@ -402,7 +402,7 @@ TierStats Tier::Stats() const {
                                          stream_->sample_rate_hz /
                                          window_packet_frames_
                                    : 0.0;
-  stats.subscribers = static_cast<int>(members_.size());
+  stats.subscribers = CountSubscribersLocked();
   stats.rate_warning = rate_warning_;
   for (motion::JointGroup g : motion::kAllJointGroups) {
     if (codec::HasGroup(header_.groups, g)) {
@@ -415,7 +415,14 @@ TierStats Tier::Stats() const {
 
 int Tier::num_subscribers() const {
   absl::MutexLock lock(&mu_);
-  return static_cast<int>(members_.size());
+  return CountSubscribersLocked();
+}
+
+int Tier::CountSubscribersLocked() const {
+  return static_cast<int>(
+      std::count_if(members_.begin(), members_.end(), [](const Member& m) {
+        return !m.subscriber->options().relay;
+      }));
 }
 
 }  // namespace mocast::server

@@ -138,6 +138,7 @@ class Tier : public std::enable_shared_from_this<Tier> {
   void EndSubscribers(const absl::Status& status);
 
   TierStats Stats() const;
+  // Subscribers but the cluster relay (SubscribeOptions::relay).
   int num_subscribers() const;
 
   // Asks the encoder for an intra packet (served at most one per
@@ -180,6 +181,7 @@ class Tier : public std::enable_shared_from_this<Tier> {
 
   absl::Status FanOut(const std::vector<Member>& members,
                       const Outgoing& packet);
+  int CountSubscribersLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Measures and fans out one packet of the batch.
   absl::Status Deliver(const FrameBatch& batch, codec::EncodedPacket& packet);
   // Batched delivery: kick the batching members at `due`.

@@ -113,6 +113,7 @@ class RelayTap final : public SubscriberSink {
     options.target_bitrate_bps = bitrate_bps;
     options.groups = codec::kAllGroups;
     options.format = DeliveryFormat::kEncoded;
+    options.relay = true;
     subscriber_ = std::make_shared<Subscriber>(std::move(options), this);
   }
 
@@ -126,6 +127,7 @@ class RelayTap final : public SubscriberSink {
       out.set_intra(packet.intra);
       for (uint64_t s : packet.sequences) out.add_sequences(s);
       for (int64_t t : packet.capture_times_us) out.add_capture_times_us(t);
+      out.set_index(next_index_++);
       const std::string wire = out.SerializeAsString();
       relay_->Publish(subject_, wire);
       relay_->CountPublishedPacket(wire.size());
@@ -146,6 +148,7 @@ class RelayTap final : public SubscriberSink {
   ClusterRelay* const relay_;
   const std::string subject_;
   std::shared_ptr<Subscriber> subscriber_;
+  uint64_t next_index_ = 0;  // writes are one at a time (Subscriber)
 };
 
 // What a proxy tier's subscription delivers to.
@@ -153,6 +156,9 @@ struct TierFeed {
   ClusterRelay* relay;
   std::weak_ptr<Tier> tier;
   std::atomic<uint64_t>* bytes_received;
+  // Used by the subscription's delivery thread only.
+  std::optional<uint64_t> last_index;
+  bool resync = false;  // a packet was lost: wait for an intra
 };
 
 absl::StatusOr<std::shared_ptr<ClusterRelay>> ClusterRelay::Start(
@@ -925,6 +931,14 @@ void ClusterRelay::OnPacket(natsConnection*, natsSubscription*, natsMsg* msg,
                                   std::memory_order_relaxed);
   std::shared_ptr<Tier> tier = feed->tier.lock();
   if (!parsed || tier == nullptr) return;
+  if (feed->last_index.has_value() && in.index() != *feed->last_index + 1 &&
+      !feed->resync) {
+    feed->resync = true;
+    tier->RequestIntra();
+  }
+  feed->last_index = in.index();
+  if (feed->resync && !in.intra()) return;
+  feed->resync = false;
   RelayedPacket packet;
   packet.data = std::move(*in.mutable_data());
   packet.intra = in.intra();

@@ -105,6 +105,31 @@ TEST_F(ClusterFaultsTest, NatsServerKilledTrafficGoesOnThroughTheOthers) {
       absl::StrJoin(at3.MissingRuns(), ",").c_str(),
       at2.LongestSilenceAfter(killed).count(),
       at3.LongestSilenceAfter(killed).count());
+
+  // Then node 2's own server: its subscriptions move with it.
+  const auto killed2 = std::chrono::steady_clock::now();
+  const int64_t again2 = at2.frames(), again3 = at3.frames();
+  cluster.nats(2).Kill();
+  ASSERT_TRUE(Eventually(
+      [&] {
+        return at2.frames() > again2 + 4 * kSecondsFrames &&
+               at3.frames() > again3 + 4 * kSecondsFrames;
+      },
+      60));
+  EXPECT_FALSE(at2.done());
+  EXPECT_FALSE(at3.done());
+  for (TimedSubscription* at : {&at2, &at3}) {
+    const std::vector<uint64_t> runs = at->MissingRuns();
+    EXPECT_LE(runs.size(), 2u) << "at most one gap per kill";
+    for (uint64_t run : runs) EXPECT_LE(run, 2u * kSecondsFrames);
+  }
+  std::printf(
+      "then node 2's NATS server killed: missing frames at node 2: %s, node "
+      "3: %s; longest silence at node 2 %.3f s, node 3 %.3f s\n",
+      absl::StrJoin(at2.MissingRuns(), ",").c_str(),
+      absl::StrJoin(at3.MissingRuns(), ",").c_str(),
+      at2.LongestSilenceAfter(killed2).count(),
+      at3.LongestSilenceAfter(killed2).count());
   feed->Stop();
 }
 

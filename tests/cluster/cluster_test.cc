@@ -107,6 +107,19 @@ TEST_F(ClusterTest, EveryNodeServesTheSameBytesAndFrames) {
         return true;
       },
       60));
+  // Each node counts its own subscribers (the origin's relay is none).
+  for (int n = 1; n <= 3; ++n) {
+    std::optional<v1::StreamStats> stats = Listed(cluster.stub(n), "demo");
+    ASSERT_TRUE(stats.has_value());
+    EXPECT_EQ(stats->subscribers(), 3u) << "node " << n;
+    EXPECT_EQ(stats->origin_node(), "node1");
+    // The origin's count, fetched while it is read.
+    EXPECT_TRUE(Eventually([&] {
+      std::optional<v1::StreamStats> now = Listed(cluster.stub(n), "demo");
+      return now.has_value() && now->frames_ingested() > 3u * kSecondsFrames;
+    })) << "node "
+        << n;
+  }
   ASSERT_TRUE(feed->Stop().ok());
 
   for (int n = 0; n < 3; ++n) {
