@@ -93,6 +93,11 @@ class Stream {
   // A relayed stream: the origin's statistics (frames ingested, each tier's
   // rate and quality, matched by rate), reported by Stats().
   void SetOriginStats(const StreamStats& stats);
+  // A relayed stream: the origin's count of frames ingested (its beat).
+  void SetOriginFramesIngested(uint64_t frames) {
+    frames_ingested_.store(frames);
+  }
+  uint64_t frames_ingested() const { return frames_ingested_.load(); }
   // A relayed stream: called (without locks, must not block) whenever
   // Stats() is read, so that the relay fetches the origin's while they are.
   void SetStatsReadHook(std::function<void()> hook);

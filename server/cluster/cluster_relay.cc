@@ -584,6 +584,7 @@ void ClusterRelay::Beat() {
       if (stream == nullptr) continue;
       wire::Beat beat;
       beat.set_lease(local.lease);
+      beat.set_frames_ingested(stream->frames_ingested());
       for (const auto& tier : stream->Tiers()) {
         beat.add_tier_bitrates_bps(tier->bitrate_bps());
       }
@@ -663,6 +664,7 @@ void ClusterRelay::OnBeat(natsConnection*, natsSubscription*, natsMsg* msg,
   if (it != relay->proxies_.end() && it->second.lease == beat.lease()) {
     Proxy& proxy = it->second;
     proxy.last_beat = absl::Now();
+    proxy.stream->SetOriginFramesIngested(beat.frames_ingested());
     std::vector<double> rates(beat.tier_bitrates_bps().begin(),
                               beat.tier_bitrates_bps().end());
     if (rates != proxy.rates) {
