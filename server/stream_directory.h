@@ -10,6 +10,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "proto/convert.h"
 
 namespace mocast::server {
@@ -20,15 +21,19 @@ class StreamDirectory {
  public:
   virtual ~StreamDirectory() = default;
 
-  // Claims the stream's name for a publisher at this node. AlreadyExists
-  // when a live publisher elsewhere has it; Unavailable when the directory
-  // cannot be reached. Blocks for a bounded time (a round trip).
-  virtual absl::Status Claim(const proto::StreamDescription& description) = 0;
+  // Claims the stream's name for a publisher at this node; returns the
+  // claim's id, which Opened() and Release() name. AlreadyExists when a
+  // live publisher elsewhere has it; Unavailable when the directory cannot
+  // be reached. Blocks for a bounded time (a round trip).
+  virtual absl::StatusOr<std::string> Claim(
+      const proto::StreamDescription& description) = 0;
   // The claimed stream is live in the hub.
-  virtual void Opened(const std::shared_ptr<Stream>& stream) = 0;
+  virtual void Opened(const std::shared_ptr<Stream>& stream,
+                      const std::string& claim) = 0;
   // The claimed stream ended with `status`, or was never opened; the name
   // is free again. Must not block.
-  virtual void Release(const std::string& name, const absl::Status& status) = 0;
+  virtual void Release(const std::string& name, const std::string& claim,
+                       const absl::Status& status) = 0;
 };
 
 }  // namespace mocast::server

@@ -58,21 +58,21 @@ absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
     return absl::AlreadyExistsError(
         absl::StrCat("stream \"", name, "\" already has a publisher"));
   }
-  RETURN_IF_ERROR(directory_->Claim(description));
+  ASSIGN_OR_RETURN(const std::string claim, directory_->Claim(description));
   StreamDirectory* directory = directory_;
   absl::StatusOr<std::shared_ptr<Stream>> stream = Register(name, true, [&]() {
-    return Stream::Create(
-        std::move(description), options_.stream,
-        [directory, name, on_end = std::move(on_end)](const absl::Status& s) {
-          directory->Release(name, s);
-          if (on_end) on_end(s);
-        });
+    return Stream::Create(std::move(description), options_.stream,
+                          [directory, name, claim,
+                           on_end = std::move(on_end)](const absl::Status& s) {
+                            directory->Release(name, claim, s);
+                            if (on_end) on_end(s);
+                          });
   });
   if (!stream.ok()) {
-    directory_->Release(name, stream.status());
+    directory_->Release(name, claim, stream.status());
     return stream;
   }
-  directory_->Opened(*stream);
+  directory_->Opened(*stream, claim);
   return stream;
 }
 

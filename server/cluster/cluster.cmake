@@ -1,8 +1,8 @@
-# server/cluster/: the relay between a node's stream hub and a NATS cluster,
-# in mocast_server. Its own wire messages (cluster.proto, internal to
-# mocastd) and Debian's nats.c (libnats-dev).
-# Debian ships a broken CMake config for nats.c (its static library is
-# missing): the shared library is found directly.
+#server / cluster / : the relay between a node's stream hub and a NATS cluster,
+#in mocast_server.Its own wire messages(cluster.proto, internal to
+#mocastd) and Debian's nats.c (libnats-dev).
+#Debian ships a broken CMake config for nats.c(its static library is
+#missing) : the shared library is found directly.
 find_library(MOCAST_NATS_LIBRARY nats REQUIRED)
 
 set(MOCAST_CLUSTER_PROTO ${CMAKE_CURRENT_SOURCE_DIR}/cluster/cluster.proto)

@@ -279,13 +279,16 @@ void ClusterRelay::Stop() {
   for (const std::string& key : proxies) {
     EndProxy(key, absl::UnavailableError("the server is shutting down"), false);
   }
-  std::vector<std::string> locals;
+  std::vector<std::pair<std::string, std::string>> locals;
   {
     absl::MutexLock lock(&mu_);
-    for (const auto& [name, local] : locals_) locals.push_back(name);
+    for (const auto& [name, local] : locals_) {
+      locals.emplace_back(name, local.lease);
+    }
   }
-  for (const std::string& name : locals) {
-    ReleaseLocal(name, absl::UnavailableError("the server is shutting down"));
+  for (const auto& [name, claim] : locals) {
+    ReleaseLocal(name, claim,
+                 absl::UnavailableError("the server is shutting down"));
   }
   if (nc_ != nullptr) {
     natsConnection_FlushTimeout(nc_, Millis(options_.request_timeout_s));
@@ -405,7 +408,8 @@ void ClusterRelay::OpenDirectory() {
   }
 }
 
-absl::Status ClusterRelay::Claim(const proto::StreamDescription& description) {
+absl::StatusOr<std::string> ClusterRelay::Claim(
+    const proto::StreamDescription& description) {
   const std::string& name = description.name;
   if (!connected()) {
     return absl::UnavailableError(absl::StrCat(
@@ -447,6 +451,15 @@ absl::Status ClusterRelay::Claim(const proto::StreamDescription& description) {
       {
         absl::MutexLock l(&mu_);
         dead = dead_leases_.count(held.lease()) > 0;
+        // This node's own lease of a stream that has ended here (its
+        // release may still be on its way) is free too.
+        if (held.origin_node() == options_.node) {
+          auto it = locals_.find(name);
+          std::shared_ptr<Stream> live =
+              it == locals_.end() ? nullptr : it->second.stream.lock();
+          dead |= it == locals_.end() || it->second.lease != held.lease() ||
+                  live == nullptr || live->ended();
+        }
       }
       // An origin that stopped beating has lost its subscribers already:
       // its name is taken over without waiting for its lease to expire.
@@ -463,16 +476,24 @@ absl::Status ClusterRelay::Claim(const proto::StreamDescription& description) {
   }
   absl::MutexLock lock(&mu_);
   Local& local = locals_[name];
+  if (!local.lease.empty()) {
+    // The stream this node published under the name before, ended but not
+    // released yet: its last beat goes out now; the key is the new claim's.
+    Post([this, old = local] {
+      EndLocal(old, absl::UnavailableError("published again"), false);
+    });
+  }
   local = Local{};
   local.key = key;
   local.lease = entry.lease();
   local.entry = value;
   local.revision = revision;
   local.renewed = absl::Now();
-  return absl::OkStatus();
+  return entry.lease();
 }
 
-void ClusterRelay::Opened(const std::shared_ptr<Stream>& stream) {
+void ClusterRelay::Opened(const std::shared_ptr<Stream>& stream,
+                          const std::string& claim) {
   const std::string key = StreamKey(stream->name());
   natsSubscription* intra = nullptr;
   natsSubscription* stats = nullptr;
@@ -484,7 +505,7 @@ void ClusterRelay::Opened(const std::shared_ptr<Stream>& stream) {
   {
     absl::MutexLock lock(&mu_);
     auto it = locals_.find(stream->name());
-    if (it != locals_.end()) {
+    if (it != locals_.end() && it->second.lease == claim) {
       it->second.stream = stream;
       it->second.intra_sub = intra;
       it->second.stats_sub = stats;
@@ -501,21 +522,27 @@ void ClusterRelay::Opened(const std::shared_ptr<Stream>& stream) {
   Post([this] { TapNewTiers(); });
 }
 
-void ClusterRelay::Release(const std::string& name,
+void ClusterRelay::Release(const std::string& name, const std::string& claim,
                            const absl::Status& status) {
-  Post([this, name, status] { ReleaseLocal(name, status); });
+  Post([this, name, claim, status] { ReleaseLocal(name, claim, status); });
 }
 
 void ClusterRelay::ReleaseLocal(const std::string& name,
+                                const std::string& claim,
                                 const absl::Status& status) {
   Local local;
   {
     absl::MutexLock lock(&mu_);
     auto it = locals_.find(name);
-    if (it == locals_.end()) return;
+    if (it == locals_.end() || it->second.lease != claim) return;
     local = std::move(it->second);
     locals_.erase(it);
   }
+  EndLocal(local, status, true);
+}
+
+void ClusterRelay::EndLocal(const Local& local, const absl::Status& status,
+                            bool delete_key) {
   wire::Beat beat;
   beat.set_lease(local.lease);
   beat.set_ended(true);
@@ -528,6 +555,7 @@ void ClusterRelay::ReleaseLocal(const std::string& name,
       natsSubscription_Destroy(sub);
     }
   }
+  if (!delete_key) return;
   absl::MutexLock lock(&kv_mu_);
   if (kv_ == nullptr) return;
   // Only a lease still ours: a node may have taken the name over.

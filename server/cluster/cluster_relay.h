@@ -101,9 +101,13 @@ class ClusterRelay final : public StreamDirectory,
   ClusterCounters Counters() const;
 
   // StreamDirectory.
-  absl::Status Claim(const proto::StreamDescription& description) override;
-  void Opened(const std::shared_ptr<Stream>& stream) override;
-  void Release(const std::string& name, const absl::Status& status) override;
+  // The claim's id is its lease.
+  absl::StatusOr<std::string> Claim(
+      const proto::StreamDescription& description) override;
+  void Opened(const std::shared_ptr<Stream>& stream,
+              const std::string& claim) override;
+  void Release(const std::string& name, const std::string& claim,
+               const absl::Status& status) override;
 
   // prometheus::Collectable: mocast_cluster_connected and the counters.
   std::vector<prometheus::MetricFamily> Collect() const override;
@@ -154,7 +158,13 @@ class ClusterRelay final : public StreamDirectory,
   void FetchStats(const std::string& key);
   void EndProxy(const std::string& key, const absl::Status& status,
                 bool origin_dead);
-  void ReleaseLocal(const std::string& name, const absl::Status& status);
+  // Releases the local stream of that name if it is that claim's.
+  void ReleaseLocal(const std::string& name, const std::string& claim,
+                    const absl::Status& status);
+  // Its last beat, its subscriptions closed, and its key deleted if asked
+  // and still its own.
+  void EndLocal(const Local& local, const absl::Status& status,
+                bool delete_key);
   void OpenDirectory();
 
   // NATS callbacks.

@@ -208,7 +208,17 @@ TEST_F(ClusterTest, SecondPublisherElsewhereGetsAlreadyExists) {
       cluster.stub(2), Header("unique", clip_), frames_, "node2");
   ASSERT_NE(again, nullptr);
   EXPECT_TRUE(WaitForListed(cluster.stub(1), "unique", "node2"));
-  again->Stop();
+  ASSERT_TRUE(again->Stop().ok());
+  // Ended and published again at once, at the same node: its own lease,
+  // whose release may still be on its way, does not stand in the way.
+  for (int round = 0; round < 3; ++round) {
+    LiveFeed quick(cluster.stub(2), Header("unique", clip_), frames_);
+    ASSERT_TRUE(WaitForListed(cluster.stub(2), "unique", "node2", 5))
+        << "round " << round;
+    const grpc::Status status = quick.Stop();
+    EXPECT_TRUE(status.ok())
+        << "round " << round << ": " << status.error_message();
+  }
 }
 
 }  // namespace
