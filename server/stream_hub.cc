@@ -69,6 +69,7 @@ absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
     auto [first, last] = waiting_.equal_range(stream->name());
     for (auto it = first; it != last; ++it) waiters.push_back(it->second);
     waiting_.erase(first, last);
+    joining_ += static_cast<int>(waiters.size());
   }
   for (const std::shared_ptr<Subscriber>& subscriber : waiters) {
     if (absl::Status status = stream->AddSubscriber(
@@ -79,6 +80,10 @@ absl::StatusOr<std::shared_ptr<Stream>> StreamHub::CreateStream(
       }
       subscriber->End(status);
     }
+  }
+  {
+    absl::MutexLock lock(&mu_);
+    joining_ -= static_cast<int>(waiters.size());
   }
   return stream;
 }
@@ -108,8 +113,10 @@ absl::Status StreamHub::Subscribe(
     absl::MutexLock lock(&mu_);
     if (shut_down_) return ShutDownError();
     // Counted at the join: calls ending meanwhile free their place a
-    // little later (their reactors' OnDone).
-    int subscribers = static_cast<int>(waiting_.size());
+    // little later (their reactors' OnDone). A subscription between this
+    // check and its tier holds a place in joining_, so that racing ones
+    // cannot both take the last.
+    int subscribers = static_cast<int>(waiting_.size()) + joining_;
     for (const auto& [name, live] : streams_) {
       subscribers += live->num_subscribers();
     }
@@ -122,6 +129,7 @@ absl::Status StreamHub::Subscribe(
     auto it = streams_.find(options.stream);
     if (it != streams_.end()) {
       stream = it->second;
+      ++joining_;
     } else if (!options.wait_for_stream) {
       return absl::NotFoundError(
           absl::StrCat("no live stream \"", options.stream, "\""));
@@ -141,6 +149,10 @@ absl::Status StreamHub::Subscribe(
   }
   absl::Status status = stream->AddSubscriber(
       subscriber, options_.limits.max_subscribers_per_stream);
+  {
+    absl::MutexLock lock(&mu_);
+    --joining_;
+  }
   if (absl::IsResourceExhausted(status)) {
     rejections_.Count("subscribers_per_stream");
   }

@@ -102,6 +102,8 @@ class StreamHub {
   std::multimap<std::string, std::shared_ptr<Subscriber>> waiting_
       ABSL_GUARDED_BY(mu_);
   bool shut_down_ ABSL_GUARDED_BY(mu_) = false;
+  // Subscriptions past the --max-subscribers check and not yet in a tier.
+  int joining_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
 }  // namespace mocast::server
