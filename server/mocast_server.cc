@@ -43,7 +43,10 @@ absl::StatusOr<std::unique_ptr<MocastServer>> MocastServer::Start(
   RETURN_IF_ERROR(ValidateServerConfig(config));
   std::unique_ptr<MocastServer> server(new MocastServer());
   server->hub_ = std::make_unique<StreamHub>(config.hub);
-  server->ticker_ = std::make_unique<StatsTicker>();
+  server->ticker_ = std::make_unique<StatsTicker>(
+      absl::Milliseconds(100), [hub = server->hub_.get()] {
+        for (const auto& stream : hub->Streams()) stream->RefreshStats();
+      });
   if (!config.auth.tokens_file.empty()) {
     ASSIGN_OR_RETURN(server->authorizer_,
                      Authorizer::FromFile(config.auth.tokens_file));

@@ -100,7 +100,8 @@ grpc::ServerUnaryReactor* MotionService::ListStreams(
         !(*auth)->identity().May(Role::kSubscribe, stream->name())) {
       continue;
     }
-    StatsToProto(stream->Stats(), response->add_streams());
+    StatsToProto(stream->Stats(StatsFreshness::kCurrent),
+                 response->add_streams());
   }
   reactor->Finish(grpc::Status::OK);
   return reactor;
@@ -114,7 +115,7 @@ grpc::ServerUnaryReactor* MotionService::GetStreamStats(
   if (!status.ok()) {
     // Refused before the lookup: a token learns nothing of other streams.
   } else if (std::shared_ptr<Stream> stream = hub_->Find(request->stream())) {
-    StatsToProto(stream->Stats(), response);
+    StatsToProto(stream->Stats(StatsFreshness::kCurrent), response);
   } else {
     status = absl::NotFoundError(
         absl::StrCat("no live stream \"", request->stream(), "\""));

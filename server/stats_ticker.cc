@@ -6,7 +6,11 @@
 
 namespace mocast::server {
 
-StatsTicker::StatsTicker(absl::Duration period) : period_(period) {}
+StatsTicker::StatsTicker(absl::Duration period, std::function<void()> refresh,
+                         absl::Duration refresh_period)
+    : period_(period),
+      refresh_(std::move(refresh)),
+      refresh_period_(refresh_period) {}
 
 StatsTicker::~StatsTicker() { Stop(); }
 
@@ -55,6 +59,10 @@ void StatsTicker::Run() {
 }
 
 void StatsTicker::Tick(absl::Time now) {
+  if (refresh_ != nullptr && now >= next_refresh_) {
+    next_refresh_ = now + refresh_period_;
+    refresh_();
+  }
   std::vector<Entry> kept;
   for (Entry& entry : entries_) {
     StatsWatcher& watcher = *entry.watcher;

@@ -1,13 +1,18 @@
 // StatsTicker: the one thread behind WatchStats. Every period it gives each
 // registered watcher its stream's statistics when the watcher's interval has
 // passed or the stream's tiers or subscribers changed, and ends watchers
-// whose stream has ended (OK) or whose call is over.
+// whose stream has ended (OK) or whose call is over. Before that, a tick
+// runs `refresh` (the server's: every stream's Stream::RefreshStats) once
+// per `refresh_period`, so that the statistics' quality reports are
+// computed here, at a bounded rate, and not on the threads that read them
+// (a metrics scrape, a unary call, each watcher).
 //
 // Thread-safe; Add() never waits for a tick.
 #ifndef MOCAST_SERVER_STATS_TICKER_H_
 #define MOCAST_SERVER_STATS_TICKER_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -22,7 +27,9 @@ namespace mocast::server {
 
 class StatsTicker {
  public:
-  explicit StatsTicker(absl::Duration period = absl::Milliseconds(100));
+  explicit StatsTicker(absl::Duration period = absl::Milliseconds(100),
+                       std::function<void()> refresh = nullptr,
+                       absl::Duration refresh_period = absl::Milliseconds(500));
   // Stop()s.
   ~StatsTicker();
 
@@ -48,11 +55,15 @@ class StatsTicker {
   void Tick(absl::Time now);
 
   const absl::Duration period_;
+  const std::function<void()> refresh_;
+  const absl::Duration refresh_period_;
   absl::Mutex mu_;
   std::vector<std::shared_ptr<StatsWatcher>> added_ ABSL_GUARDED_BY(mu_);
   bool stopped_ ABSL_GUARDED_BY(mu_) = false;
   std::thread thread_;
-  std::vector<Entry> entries_;  // the ticker thread's
+  // The ticker thread's.
+  std::vector<Entry> entries_;
+  absl::Time next_refresh_ = absl::InfinitePast();
 };
 
 }  // namespace mocast::server

@@ -184,7 +184,16 @@ std::optional<absl::Status> Stream::end_status() const {
   return end_status_;
 }
 
-StreamStats Stream::Stats() const {
+void Stream::RefreshStats() {
+  std::vector<std::shared_ptr<Tier>> tiers;
+  {
+    absl::MutexLock lock(&mu_);
+    tiers = tiers_;
+  }
+  for (const auto& tier : tiers) tier->RefreshReport();
+}
+
+StreamStats Stream::Stats(StatsFreshness freshness) const {
   std::vector<std::shared_ptr<Tier>> tiers;
   {
     absl::MutexLock lock(&mu_);
@@ -194,7 +203,7 @@ StreamStats Stream::Stats() const {
   stats.stream = name();
   stats.frames_ingested = frames_ingested_.load();
   for (const auto& tier : tiers) {
-    stats.tiers.push_back(tier->Stats());
+    stats.tiers.push_back(tier->Stats(freshness));
     stats.subscribers += stats.tiers.back().subscribers;
   }
   stats.send_latency = send_latency_->Read();

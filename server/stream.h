@@ -94,7 +94,10 @@ class Stream {
         std::chrono::steady_clock::duration(last_frame_ticks_.load()));
   }
 
-  StreamStats Stats() const;
+  // Every tier's Tier::RefreshReport().
+  void RefreshStats();
+  // Tier::Stats(freshness) of every tier.
+  StreamStats Stats(StatsFreshness freshness = StatsFreshness::kCached) const;
   // Changes whenever a tier or a subscriber is added or removed.
   uint64_t version() const { return version_->load(); }
 

@@ -13,6 +13,12 @@
 
 namespace mocast::server {
 
+// How current the quality in a Stats() snapshot must be. kCached: as of
+// the stats ticker's last refresh (at most half a second old), for readers
+// that must stay cheap (a metrics scrape on civetweb's small thread stack,
+// the web endpoint); kCurrent: computed now if frames came since.
+enum class StatsFreshness { kCached, kCurrent };
+
 struct GroupStats {
   motion::JointGroup group = motion::JointGroup::kRootTorso;
   // quality.still: every channel of the group is still (motion/still.h),

@@ -56,7 +56,8 @@ Tier::Tier(std::shared_ptr<const proto::StreamDescription> stream,
       version_(std::move(version)),
       encoder_(std::move(encoder)),
       last_intra_frame_(std::numeric_limits<int64_t>::min() / 2),
-      meter_(std::move(meter)) {
+      meter_(std::move(meter)),
+      report_(meter_.Report()) {
   counters_->send_latency = std::move(send_latency);
 }
 
@@ -286,7 +287,13 @@ void Tier::EndSubscribers(const absl::Status& status) {
   for (const Member& member : members) member.subscriber->End(status);
 }
 
-TierStats Tier::Stats() const {
+void Tier::RefreshReport() {
+  absl::MutexLock lock(&mu_);
+  if (meter_.frames() == report_.frames) return;
+  report_ = meter_.Report();
+}
+
+TierStats Tier::Stats(StatsFreshness freshness) const {
   TierStats stats;
   stats.bitrate_bps = bitrate_bps_;
   stats.packets_sent = counters_->packets_sent.load(std::memory_order_relaxed);
@@ -294,7 +301,11 @@ TierStats Tier::Stats() const {
   stats.frames_skipped =
       counters_->frames_skipped.load(std::memory_order_relaxed);
   absl::MutexLock lock(&mu_);
-  const metrics::QualityReport report = meter_.Report();
+  if (freshness == StatsFreshness::kCurrent &&
+      meter_.frames() != report_.frames) {
+    report_ = meter_.Report();
+  }
+  const metrics::QualityReport& report = report_;
   stats.frames_measured = report.frames;
   stats.measured_bitrate_bps = window_packet_frames_ > 0
                                    ? window_bytes_ * 8.0 *

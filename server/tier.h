@@ -13,6 +13,11 @@
 // for each max_delay_ms its members ask, and kicks its batching members
 // when it fires.
 //
+// Stats() reads the quality report that the last RefreshReport() computed
+// (the stats ticker's thread calls it twice a second), so that a cheap
+// reader (a metrics scrape on civetweb's small thread stack) does no solve
+// of the quality meter's filter; StatsFreshness::kCurrent computes it now.
+//
 // Thread-safety: Encode() is called by the stream's publisher, one call at a
 // time; everything else may be called from any thread. Lock order: a Tier's
 // mutex before a Subscriber's; sink calls are made with no lock held.
@@ -94,7 +99,13 @@ class Tier : public std::enable_shared_from_this<Tier> {
   // End() every subscriber (server/subscriber.h).
   void EndSubscribers(const absl::Status& status);
 
-  TierStats Stats() const;
+  // Computes the quality meter's report for Stats(), when frames were
+  // measured since the last one.
+  void RefreshReport();
+  // The counters and subscribers now; the quality and frames_measured of
+  // the last RefreshReport() (kCached: none before the first) or of now
+  // (kCurrent, which refreshes the report).
+  TierStats Stats(StatsFreshness freshness = StatsFreshness::kCached) const;
   int num_subscribers() const;
 
  private:
@@ -148,6 +159,8 @@ class Tier : public std::enable_shared_from_this<Tier> {
 
   mutable absl::Mutex mu_;
   metrics::QualityMeter meter_ ABSL_GUARDED_BY(mu_);
+  // The last RefreshReport()'s (or kCurrent Stats()').
+  mutable metrics::QualityReport report_ ABSL_GUARDED_BY(mu_);
   // (frames, bytes) of the packets in the last window.
   std::deque<std::pair<int, size_t>> window_packets_ ABSL_GUARDED_BY(mu_);
   int64_t window_packet_frames_ ABSL_GUARDED_BY(mu_) = 0;
