@@ -22,7 +22,8 @@ struct Limits {
   // --max-frames-per-batch: frames of one FrameBatch.
   int max_frames_per_batch = 1000;
   // --max-message-bytes: largest message the server receives (gRPC's own
-  // default is 4 MiB); gRPC refuses a larger one with RESOURCE_EXHAUSTED.
+  // default is 4 MiB); a larger one gets RESOURCE_EXHAUSTED
+  // (server/message_size.h).
   int max_message_bytes = 1 << 20;
   // --max-rate-factor: a publisher sends at most this many times its
   // declared sample rate (stream time against wall time), after

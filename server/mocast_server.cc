@@ -9,6 +9,7 @@
 #include "grpcpp/health_check_service_interface.h"
 #include "motion/status_macros.h"
 #include "server/auth_tls.h"
+#include "server/message_size.h"
 
 namespace mocast::server {
 
@@ -17,7 +18,9 @@ namespace {
 // The transport's share of the limits (server/limits.h).
 void AddLimitArgs(const Limits& limits, grpc::ServerBuilder* builder) {
   auto ms = [](double s) { return static_cast<int>(s * 1000); };
-  builder->SetMaxReceiveMessageSize(limits.max_message_bytes);
+  // Above --max-message-bytes: the service refuses what lies between
+  // (server/message_size.h), naming the flag and counting it.
+  builder->SetMaxReceiveMessageSize(TransportReceiveLimit(limits));
   builder->AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
                               ms(limits.keepalive_time_s));
   builder->AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "motion/status_macros.h"
+#include "server/message_size.h"
 #include "server/publish_reactor.h"
 #include "server/status_convert.h"
 #include "server/subscribe_reactor.h"
@@ -37,6 +38,12 @@ std::vector<absl::string_view> AuthorizationValues(
 }
 
 }  // namespace
+
+absl::Status MotionService::CheckRequestSize(absl::string_view what,
+                                             size_t bytes) const {
+  return CheckMessageSize(what, bytes, hub_->options().limits,
+                          hub_->rejections());
+}
 
 absl::StatusOr<std::unique_ptr<CallAuth>> MotionService::Authenticate(
     grpc::CallbackServerContext* context) const {
@@ -70,6 +77,11 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* MotionService::Subscribe(
   // A raw method (its responses are serialized once per packet and shared:
   // server/wire_convert.h), so the request is parsed here.
   using Refused = RefusedReactor<grpc::ServerWriteReactor<grpc::ByteBuffer>>;
+  if (absl::Status size =
+          CheckRequestSize("SubscribeRequest", serialized->Length());
+      !size.ok()) {
+    return new Refused(size);
+  }
   v1::SubscribeRequest request;
   grpc::ByteBuffer buffer(*serialized);  // shares the slices
   if (!grpc::SerializationTraits<v1::SubscribeRequest>::Deserialize(&buffer,
@@ -85,10 +97,15 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* MotionService::Subscribe(
 }
 
 grpc::ServerUnaryReactor* MotionService::ListStreams(
-    grpc::CallbackServerContext* context,
-    const v1::ListStreamsRequest* /*request*/,
+    grpc::CallbackServerContext* context, const v1::ListStreamsRequest* request,
     v1::ListStreamsResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (absl::Status size =
+          CheckRequestSize("ListStreamsRequest", request->ByteSizeLong());
+      !size.ok()) {
+    reactor->Finish(ToGrpcStatus(size));
+    return reactor;
+  }
   absl::StatusOr<std::unique_ptr<CallAuth>> auth = Authenticate(context);
   if (!auth.ok()) {
     reactor->Finish(ToGrpcStatus(auth.status()));
@@ -111,7 +128,10 @@ grpc::ServerUnaryReactor* MotionService::GetStreamStats(
     grpc::CallbackServerContext* context,
     const v1::GetStreamStatsRequest* request, v1::StreamStats* response) {
   absl::Status status =
-      Admit(context, Role::kSubscribe, request->stream()).status();
+      CheckRequestSize("GetStreamStatsRequest", request->ByteSizeLong());
+  if (status.ok()) {
+    status = Admit(context, Role::kSubscribe, request->stream()).status();
+  }
   if (!status.ok()) {
     // Refused before the lookup: a token learns nothing of other streams.
   } else if (std::shared_ptr<Stream> stream = hub_->Find(request->stream())) {
@@ -128,6 +148,11 @@ grpc::ServerUnaryReactor* MotionService::GetStreamStats(
 grpc::ServerWriteReactor<v1::StreamStats>* MotionService::WatchStats(
     grpc::CallbackServerContext* context,
     const v1::WatchStatsRequest* request) {
+  if (absl::Status size =
+          CheckRequestSize("WatchStatsRequest", request->ByteSizeLong());
+      !size.ok()) {
+    return new RefusedReactor<grpc::ServerWriteReactor<v1::StreamStats>>(size);
+  }
   absl::StatusOr<std::unique_ptr<CallAuth>> auth =
       Admit(context, Role::kSubscribe, request->stream());
   if (!auth.ok()) {

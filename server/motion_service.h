@@ -63,6 +63,8 @@ class MotionService final
   absl::StatusOr<std::unique_ptr<CallAuth>> Admit(
       grpc::CallbackServerContext* context, Role role,
       absl::string_view stream) const;
+  // server/message_size.h's CheckMessageSize for a request of `bytes`.
+  absl::Status CheckRequestSize(absl::string_view what, size_t bytes) const;
 
   StreamHub* const hub_;
   StatsTicker* const ticker_;

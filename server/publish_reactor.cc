@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "motion/status_macros.h"
 #include "proto/convert.h"
+#include "server/message_size.h"
 #include "server/status_convert.h"
 #include "server/wire_convert.h"
 
@@ -86,6 +87,8 @@ absl::Status PublishReactor::CheckBatch(const v1::FrameBatch& batch) {
 }
 
 absl::Status PublishReactor::Handle() {
+  RETURN_IF_ERROR(CheckMessageSize("PublishRequest", request_.ByteSizeLong(),
+                                   hub_->options().limits, hub_->rejections()));
   if (stream_ == nullptr) {
     if (!request_.has_header()) {
       return hub_->rejections().Reject(
