@@ -3,8 +3,9 @@
 // skeleton with a cycle or 10,000 joints), while a second stream keeps
 // flowing; and, on a mocastd child process, subscribers killed with SIGKILL,
 // publishers that vanish without half-closing and 1,000 connect / subscribe /
-// disconnect cycles (its file descriptors, threads and RSS return to their
-// base), a subscriber that never reads for 60 s (RSS stays bounded) and
+// disconnect cycles on a live stream (its file descriptors, threads and RSS
+// return to their base), a client that stops answering (closed by the
+// keepalive), a subscriber that never reads for 60 s (RSS stays bounded) and
 // SIGTERM under load (every call ends within --shutdown-grace, exit 0, the
 // readers get every frame accepted before the signal).
 #include <fcntl.h>
@@ -437,23 +438,27 @@ class MocastdFaultsTest : public ::testing::Test {
   }
 };
 
-// One subscribe on a fresh connection: a call (NOT_FOUND stats) makes sure
-// the connection is up, then a subscription waiting for a stream that never
-// comes, cancelled; the connection goes with the stub.
-void ConnectSubscribeDisconnect(const std::string& address, int index) {
+// One subscribe on a fresh connection to the live `stream`: reads until its
+// first packet, then cancels; the connection goes with the stub. False if no
+// packet came.
+bool ConnectSubscribeDisconnect(const std::string& address,
+                                const std::string& stream, int index) {
   grpc::ChannelArguments args;
   args.SetInt("mocast.test.connection", index);  // a connection of its own
   auto stub = NewStub(address, args);
-  v1::StreamStats stats;
-  testing::GetStats(stub.get(), "nowhere", &stats);
   grpc::ClientContext context;
   context.set_deadline(testing::Deadline(20));
-  auto reader = stub->Subscribe(&context, SubscribeTo("nowhere", 0));
-  context.TryCancel();
+  auto reader = stub->Subscribe(&context, SubscribeTo(stream, 4000));
   v1::SubscribeResponse response;
+  bool packet = false;
+  for (int i = 0; i < 1000 && !packet && reader->Read(&response); ++i) {
+    packet = response.has_packet();
+  }
+  context.TryCancel();
   while (reader->Read(&response)) {
   }
   reader->Finish();
+  return packet;
 }
 
 TEST_F(MocastdFaultsTest, KilledClientsAndCyclesLeaveNothingBehind) {
@@ -465,7 +470,8 @@ TEST_F(MocastdFaultsTest, KilledClientsAndCyclesLeaveNothingBehind) {
   {
     Bystander warm(daemon.address(), clip, "warm");
     for (int i = 0; i < 5; ++i) {
-      ConnectSubscribeDisconnect(daemon.address(), 100000 + i);
+      EXPECT_TRUE(
+          ConnectSubscribeDisconnect(daemon.address(), "warm", 100000 + i));
     }
     warm.Check();
   }
@@ -509,16 +515,25 @@ TEST_F(MocastdFaultsTest, KilledClientsAndCyclesLeaveNothingBehind) {
                 status.error_message().c_str());
   }
 
-  // 1,000 connect / subscribe / disconnect cycles, four at a time.
+  // 1,000 connect / subscribe / disconnect cycles on the live stream, eight
+  // at a time; each gets a packet.
+  constexpr int kCyclers = 8;
+  constexpr int kCycles = 1000 / kCyclers;
+  std::atomic<int> served{0};
   std::vector<std::thread> cyclers;
-  for (int t = 0; t < 4; ++t) {
-    cyclers.emplace_back([&daemon, t] {
-      for (int i = 0; i < 250; ++i) {
-        ConnectSubscribeDisconnect(daemon.address(), t * 250 + i);
+  for (int t = 0; t < kCyclers; ++t) {
+    cyclers.emplace_back([&daemon, &served, t] {
+      for (int i = 0; i < kCycles; ++i) {
+        if (ConnectSubscribeDisconnect(daemon.address(), "bystander",
+                                       t * kCycles + i)) {
+          served.fetch_add(1);
+        }
       }
     });
   }
   for (std::thread& t : cyclers) t.join();
+  EXPECT_EQ(served.load(), kCyclers * kCycles);
+  EXPECT_TRUE(WaitForSubscribers(stub.get(), "bystander", 1));
   bystander.Check();
 
   const Usage after = WaitForBase(daemon.pid(), base);
@@ -527,6 +542,34 @@ TEST_F(MocastdFaultsTest, KilledClientsAndCyclesLeaveNothingBehind) {
   EXPECT_LE(after.fds, base.fds + kFdSlack);
   EXPECT_LE(after.threads, base.threads + kThreadSlack);
   EXPECT_LE(after.rss_kb, base.rss_kb + kRssSlackKb);
+  EXPECT_EQ(daemon.Stop(SIGTERM, 30), 0);
+}
+
+// A client that stops answering (SIGSTOP: its pings go unanswered, its
+// window stays shut) loses its connection after --keepalive-time +
+// --keepalive-timeout; the other subscriber of the stream keeps reading.
+TEST_F(MocastdFaultsTest, KeepaliveClosesASilentClient) {
+  const motion::Clip clip = LoadTestClip();
+  Daemon daemon({"--keepalive-time", "1", "--keepalive-timeout", "1"});
+  ASSERT_FALSE(daemon.address().empty());
+  Bystander bystander(daemon.address(), clip, "bystander");
+  auto stub = NewStub(daemon.address());
+  const pid_t player = Spawn(
+      {kMocast, "play", "--server", daemon.address(), "--stream", "bystander"});
+  ASSERT_GT(player, 0);
+  ASSERT_TRUE(WaitForSubscribers(stub.get(), "bystander", 2));
+  kill(player, SIGSTOP);
+  const auto stopped = std::chrono::steady_clock::now();
+  // WaitForSubscribers polls for at most 20 s: ten times 1 s + 1 s.
+  EXPECT_TRUE(WaitForSubscribers(stub.get(), "bystander", 1));
+  std::printf(
+      "a stopped subscriber's call ended %.1f s after SIGSTOP "
+      "(keepalive 1 s + 1 s)\n",
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - stopped)
+          .count());
+  kill(player, SIGKILL);
+  waitpid(player, nullptr, 0);
+  bystander.Check();
   EXPECT_EQ(daemon.Stop(SIGTERM, 30), 0);
 }
 
