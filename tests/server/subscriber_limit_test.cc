@@ -34,7 +34,8 @@ proto::StreamDescription Description(const motion::Clip& clip,
 
 // kThreads subscriptions at once, on two live streams and one that a
 // publisher creates meanwhile (its waiting subscriptions join it then), for
-// the last kFree places: at most kFree join, and once the race is over the
+// the last kFree places, 300 times (the race without the fix showed in
+// about one round in 40): at most kFree join, and once the race is over the
 // places left are exactly those that no one took.
 TEST(SubscriberLimitTest, RacingSubscribersNeverPassTheLimit) {
   const motion::Clip clip = testing::LoadTestClip();
@@ -42,7 +43,7 @@ TEST(SubscriberLimitTest, RacingSubscribersNeverPassTheLimit) {
   constexpr int kTaken = 5;  // before the race
   constexpr int kFree = kLimit - kTaken;
   constexpr int kThreads = 24;
-  constexpr int kRounds = 40;
+  constexpr int kRounds = 300;
   for (int round = 0; round < kRounds; ++round) {
     SCOPED_TRACE(round);
     HubOptions options;
