@@ -124,6 +124,8 @@ class StreamHub {
       ABSL_GUARDED_BY(mu_);
   bool shut_down_ ABSL_GUARDED_BY(mu_) = false;
   StreamDirectory* directory_ = nullptr;
+  // Subscriptions past the --max-subscribers check and not yet in a tier.
+  int joining_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
 }  // namespace mocast::server

@@ -19,6 +19,11 @@
 // the origin for intra packets through a callback, decodes only for its
 // decoded-delivery members, and reports the origin's statistics.
 //
+// Stats() reads the quality report that the last RefreshReport() computed
+// (the stats ticker's thread calls it twice a second), so that a cheap
+// reader (a metrics scrape on civetweb's small thread stack) does no solve
+// of the quality meter's filter; StatsFreshness::kCurrent computes it now.
+//
 // Thread-safety: Encode() (or Forward()) is called by one thread at a time;
 // everything else may be called from any thread. Lock order: a Tier's
 // mutex before a Subscriber's; sink calls are made with no lock held.
@@ -141,7 +146,14 @@ class Tier : public std::enable_shared_from_this<Tier> {
   // End() every subscriber (server/subscriber.h).
   void EndSubscribers(const absl::Status& status);
 
-  TierStats Stats() const;
+  // Computes the quality meter's report for Stats(), when frames were
+  // measured since the last one.
+  void RefreshReport();
+  // The counters and subscribers now; the quality and frames_measured of
+  // the last RefreshReport() (kCached: none before the first) or of now
+  // (kCurrent, which refreshes the report). A relayed tier's rate and
+  // quality are the origin's.
+  TierStats Stats(StatsFreshness freshness = StatsFreshness::kCached) const;
   // Subscribers but the cluster relay (SubscribeOptions::relay).
   int num_subscribers() const;
 
@@ -224,6 +236,8 @@ class Tier : public std::enable_shared_from_this<Tier> {
 
   mutable absl::Mutex mu_;
   metrics::QualityMeter meter_ ABSL_GUARDED_BY(mu_);
+  // The last RefreshReport()'s (or kCurrent Stats()').
+  mutable metrics::QualityReport report_ ABSL_GUARDED_BY(mu_);
   // (frames, bytes) of the packets in the last window.
   std::deque<std::pair<int, size_t>> window_packets_ ABSL_GUARDED_BY(mu_);
   int64_t window_packet_frames_ ABSL_GUARDED_BY(mu_) = 0;
