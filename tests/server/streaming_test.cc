@@ -144,6 +144,7 @@ TEST(StreamingTest, EncodedAndDecodedMatchAnOfflineEncoderAtTheTierRate) {
   codec::EncoderConfig config;
   config.mode = codec::CodecMode::kLowDelay;
   config.target_bps = 4000;
+  config.intra_interval_s = 0;  // live tiers: intra packets on demand only
   config.reference_pose.assign(frames.row(0).data(),
                                frames.row(0).data() + frames.cols());
   auto offline =
