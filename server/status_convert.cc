@@ -1,6 +1,7 @@
 #include "server/status_convert.h"
 
 #include <string>
+#include <utility>
 
 namespace mocast::server {
 
@@ -13,7 +14,12 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
       code > 0 && code <= static_cast<int>(grpc::StatusCode::UNAUTHENTICATED)
           ? static_cast<grpc::StatusCode>(code)
           : grpc::StatusCode::UNKNOWN;
-  return grpc::Status(grpc_code, std::string(status.message()));
+  std::string message(status.message());
+  if (message.size() > kMaxStatusMessageBytes) {
+    message.resize(kMaxStatusMessageBytes - 3);
+    message += "...";
+  }
+  return grpc::Status(grpc_code, std::move(message));
 }
 
 }  // namespace mocast::server

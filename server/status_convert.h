@@ -9,7 +9,13 @@
 
 namespace mocast::server {
 
-// Same canonical code (the two enums share their values) and message.
+// The longest status message sent: messages quote what a client sent
+// (stream names, up to a whole request), and a message past gRPC's
+// metadata limit (8 KiB) would fail the client's whole channel.
+inline constexpr size_t kMaxStatusMessageBytes = 1024;
+
+// Same canonical code (the two enums share their values) and message, a
+// message longer than kMaxStatusMessageBytes cut there with "...".
 grpc::Status ToGrpcStatus(const absl::Status& status);
 
 }  // namespace mocast::server
