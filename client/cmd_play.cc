@@ -92,22 +92,32 @@ std::string FormatLatencySummary(const char* label,
                          Percentile(samples, 50), Percentile(samples, 99));
 }
 
+// The stub of a play call, with the stop signals (Ctrl-C ends the call
+// cleanly) installed.
+absl::StatusOr<std::unique_ptr<v1::MotionService::Stub>> ConnectForPlay(
+    const PlayArgs& args) {
+  ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel,
+                   ConnectToServer(args.server, args.security));
+  InstallStopSignalHandlers();
+  return v1::MotionService::NewStub(channel);
+}
+
+// --seconds as the call's deadline.
+void SetPlayDeadline(const PlayArgs& args, grpc::ClientContext& context) {
+  if (!args.seconds.has_value()) return;
+  context.set_deadline(DeadlineAfter(
+      std::chrono::milliseconds(static_cast<int64_t>(*args.seconds * 1000))));
+}
+
 absl::Status RunPlayMany(const PlayArgs& args);
 
 absl::Status RunPlay(const PlayArgs& args) {
   if (args.streams.size() > 1) return RunPlayMany(args);
   ASSIGN_OR_RETURN(v1::SubscribeRequest request, BuildRequest(args));
-  ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel,
-                   ConnectToServer(args.server, args.security));
-  std::unique_ptr<v1::MotionService::Stub> stub =
-      v1::MotionService::NewStub(channel);
-  InstallStopSignalHandlers();
-
+  ASSIGN_OR_RETURN(std::unique_ptr<v1::MotionService::Stub> stub,
+                   ConnectForPlay(args));
   grpc::ClientContext context;
-  if (args.seconds.has_value()) {
-    context.set_deadline(DeadlineAfter(
-        std::chrono::milliseconds(static_cast<int64_t>(*args.seconds * 1000))));
-  }
+  SetPlayDeadline(args, context);
   if (args.wait) {
     std::printf("play: waiting for stream '%s' on %s\n", args.stream.c_str(),
                 args.server.c_str());
@@ -267,17 +277,10 @@ absl::Status RunPlayMany(const PlayArgs& args) {
     ASSIGN_OR_RETURN(*request.add_streams(), BuildRequest(one));
   }
   request.set_max_delay_ms(args.max_delay_ms);
-  ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel,
-                   ConnectToServer(args.server, args.security));
-  std::unique_ptr<v1::MotionService::Stub> stub =
-      v1::MotionService::NewStub(channel);
-  InstallStopSignalHandlers();
-
+  ASSIGN_OR_RETURN(std::unique_ptr<v1::MotionService::Stub> stub,
+                   ConnectForPlay(args));
   grpc::ClientContext context;
-  if (args.seconds.has_value()) {
-    context.set_deadline(DeadlineAfter(
-        std::chrono::milliseconds(static_cast<int64_t>(*args.seconds * 1000))));
-  }
+  SetPlayDeadline(args, context);
   if (args.wait) {
     std::printf("play: waiting for %zu streams on %s\n", args.streams.size(),
                 args.server.c_str());

@@ -431,10 +431,9 @@ int Tier::num_subscribers() const {
 }
 
 int Tier::CountSubscribersLocked() const {
-  return static_cast<int>(
-      std::count_if(members_.begin(), members_.end(), [](const Member& m) {
-        return !m.subscriber->options().relay;
-      }));
+  return static_cast<int>(std::count_if(
+      members_.begin(), members_.end(),
+      [](const Member& m) { return !m.subscriber->options().relay; }));
 }
 
 }  // namespace mocast::server
